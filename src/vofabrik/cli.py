@@ -1,0 +1,117 @@
+"""The ``vofabrik`` command line: thin wrappers around the library.
+
+Exit codes (stable, for scripts):
+
+* ``0``: success (every IK converged; every goal reached; the check passed).
+* ``1``: the command ran, but the outcome is negative: an IK did not converge, a goal was not
+  reached, or the check found a violation.
+* ``2``: bad input or usage: a malformed file, an unknown name, a bad value. The message names
+  the field and the value, on one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from vofabrik import robots
+from vofabrik.errors import UnknownNameError, VofabrikError
+from vofabrik.robot.model import Robot
+from vofabrik.solver import solve_ik
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+def _robot(spec: str) -> Robot:
+    if spec in robots.BUILTIN:
+        return robots.BUILTIN[spec]()
+    if spec.endswith(".urdf") or "/" in spec:
+        return Robot.from_urdf(spec)
+    raise UnknownNameError("robot", spec, tuple(robots.BUILTIN))
+
+
+def _start(robot: Robot, spec: str | None) -> np.ndarray | None:
+    if spec is None:
+        return None
+    if spec in robot.homes:
+        return robot.home(spec)
+    try:
+        values = [float(v) for v in spec.split(",")]
+    except ValueError:
+        raise UnknownNameError("pose", spec, tuple(robot.homes)) from None
+    return robot.validate_q(values, "--start")
+
+
+def _cmd_ik(args: argparse.Namespace) -> int:
+    robot = _robot(args.robot)
+    q0 = _start(robot, args.start)
+    ok = True
+    for text in args.target:
+        try:
+            target = [float(v) for v in text.split(",")]
+        except ValueError:
+            raise VofabrikError(f"target={text!r}: expected x,y,z in metres") from None
+        r = solve_ik(robot, target, q0)
+        ok &= r.converged
+        _print_ik(target, r)
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+def _print_ik(target: Sequence[float], r) -> None:
+    t = ", ".join(f"{v:+.3f}" for v in target)
+    print(
+        f"target [{t}] m: {r.status.value}, {r.iterations} iterations, "
+        f"residual {r.residual * 1e3:.3f} mm"
+    )
+    print("  q [rad] = " + " ".join(f"{v:+.4f}" for v in r.q))
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    arm = robots.float_arm()
+    targets = [[1.8, 0.5, 0.4], [1.2, -0.8, -0.3], [0.6, 0.6, 0.9], [2.0, 0.0, -0.6]]
+    ok = True
+    for home in ("extended", "wrapped"):
+        print(f"Float Arm ({arm.n_joints} joints) from the {home} home:")
+        for t in targets:
+            r = solve_ik(arm, t, arm.home(home))
+            ok &= r.converged and arm.within_limits(r.q)
+            _print_ik(t, r)
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="vofabrik", description=__doc__.split("\n")[0])
+    p.add_argument("--version", action="version", version=_version())
+    sub = p.add_subparsers(dest="command", required=True)
+    ik = sub.add_parser("ik", help="solve joint-limited IK for tip targets")
+    ik.add_argument("target", nargs="+", help="tip target x,y,z in metres (base frame)")
+    ik.add_argument("--robot", default="float_arm", help="built-in name or URDF path")
+    ik.add_argument("--start", help="start pose: a home name or comma-separated angles [rad]")
+    ik.set_defaults(func=_cmd_ik)
+    demo = sub.add_parser("demo", help="IK for the built-in Float Arm to a few targets")
+    demo.set_defaults(func=_cmd_demo)
+    return p
+
+
+def _version() -> str:
+    from vofabrik import __version__
+
+    return f"vofabrik {__version__}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except VofabrikError as exc:
+        print(f"vofabrik: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""Compiled forward kinematics on flat float64 arrays.
+
+A chain of ``n`` revolute joints is stored as
+
+* ``origins``: shape ``(n + 1, 4, 4)``. ``origins[j]`` is the fixed transform from the frame of the
+  link before joint ``j`` (the base link for ``j = 0``) to joint ``j``'s frame; ``origins[n]`` takes
+  the last link's frame to the tip frame. Fixed joints are already folded in.
+* ``axes``: shape ``(n, 3)``, each joint's unit axis in its own frame.
+
+Frames are numbered ``0`` (base link), ``j + 1`` (the child link of joint ``j``, after its rotation)
+and ``n + 1`` (the tip). Joint ``j``'s origin is the origin of frame ``j + 1``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, inline="always")
+def rotation(axis: np.ndarray, theta: float) -> np.ndarray:
+    """Rotation matrix, shape ``(3, 3)``, about unit ``axis`` by ``theta`` [rad] (Rodrigues)."""
+    x, y, z = axis[0], axis[1], axis[2]
+    c = np.cos(theta)
+    s = np.sin(theta)
+    v = 1.0 - c
+    r = np.empty((3, 3))
+    r[0, 0] = c + x * x * v
+    r[0, 1] = x * y * v - z * s
+    r[0, 2] = x * z * v + y * s
+    r[1, 0] = y * x * v + z * s
+    r[1, 1] = c + y * y * v
+    r[1, 2] = y * z * v - x * s
+    r[2, 0] = z * x * v - y * s
+    r[2, 1] = z * y * v + x * s
+    r[2, 2] = c + z * z * v
+    return r
+
+
+@njit(cache=True)
+def compose_joint(
+    frame: np.ndarray, origin: np.ndarray, axis: np.ndarray, theta: float, out: np.ndarray
+) -> None:
+    """Write ``frame @ origin @ Rot(axis, theta)`` into ``out`` (all ``(4, 4)``)."""
+    m = np.empty((3, 3))
+    for i in range(3):
+        for k in range(3):
+            m[i, k] = (
+                frame[i, 0] * origin[0, k] + frame[i, 1] * origin[1, k] + frame[i, 2] * origin[2, k]
+            )
+        out[i, 3] = (
+            frame[i, 0] * origin[0, 3]
+            + frame[i, 1] * origin[1, 3]
+            + frame[i, 2] * origin[2, 3]
+            + frame[i, 3]
+        )
+    r = rotation(axis, theta)
+    for i in range(3):
+        for k in range(3):
+            out[i, k] = m[i, 0] * r[0, k] + m[i, 1] * r[1, k] + m[i, 2] * r[2, k]
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(cache=True)
+def compose(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """Write the product of two rigid transforms ``a @ b`` into ``out`` (all ``(4, 4)``)."""
+    for i in range(3):
+        for k in range(4):
+            out[i, k] = a[i, 0] * b[0, k] + a[i, 1] * b[1, k] + a[i, 2] * b[2, k]
+        out[i, 3] += a[i, 3]
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(cache=True)
+def frames(origins: np.ndarray, axes: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """All link frames in the base frame, shape ``(n + 2, 4, 4)`` (base, links 1..n, tip)."""
+    n = axes.shape[0]
+    out = np.empty((n + 2, 4, 4))
+    out[0] = np.eye(4)
+    for j in range(n):
+        compose_joint(out[j], origins[j], axes[j], q[j], out[j + 1])
+    compose(out[n], origins[n], out[n + 1])
+    return out
+
+
+@njit(cache=True)
+def points(origins: np.ndarray, axes: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Joint origins then the tip, in the base frame [m], shape ``(n + 1, 3)``."""
+    f = frames(origins, axes, q)
+    n = axes.shape[0]
+    out = np.empty((n + 1, 3))
+    for j in range(n + 1):
+        out[j] = f[j + 1, :3, 3]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def points_batch(origins: np.ndarray, axes: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    """:func:`points` for many configurations: ``qs`` ``(m, n)`` gives ``(m, n + 1, 3)``."""
+    m = qs.shape[0]
+    n = axes.shape[0]
+    out = np.empty((m, n + 1, 3))
+    for i in prange(m):
+        out[i] = points(origins, axes, qs[i])
+    return out
+
+
+@njit(cache=True)
+def transform_points(frames_: np.ndarray, link: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Points fixed in link frames, moved to the base frame.
+
+    Args:
+        frames_: Link frames, shape ``(k, 4, 4)`` (from :func:`frames`).
+        link: Frame index of each point, shape ``(m,)`` int64.
+        local: Point coordinates in their frame [m], shape ``(m, 3)``.
+
+    Returns:
+        Base-frame coordinates [m], shape ``(m, 3)``.
+    """
+    m = local.shape[0]
+    out = np.empty((m, 3))
+    for i in range(m):
+        f = frames_[link[i]]
+        for r in range(3):
+            out[i, r] = (
+                f[r, 0] * local[i, 0] + f[r, 1] * local[i, 1] + f[r, 2] * local[i, 2] + f[r, 3]
+            )
+    return out

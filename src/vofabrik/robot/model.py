@@ -1,0 +1,224 @@
+"""The robot model: an immutable serial chain of revolute joints with capsule link geometry."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from vofabrik.errors import InvalidInputError, JointLimitError, UnknownNameError
+from vofabrik.robot import kinematics
+
+
+def _frozen(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+    out: np.ndarray = np.array(a, dtype=dtype, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Capsules:
+    """Link collision geometry: capsules fixed in link frames.
+
+    Attributes:
+        frame: Frame index of each capsule (see :mod:`vofabrik.robot.kinematics`), shape ``(m,)``.
+        a: First segment end in its frame [m], shape ``(m, 3)``.
+        b: Second segment end in its frame [m], shape ``(m, 3)``.
+        radius: Capsule radius [m], shape ``(m,)``.
+    """
+
+    frame: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    radius: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "frame", _frozen(self.frame, np.int64))
+        for name in ("a", "b", "radius"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+
+    def __len__(self) -> int:
+        return int(self.frame.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A serial chain of ``n`` revolute joints from a base link to a tip.
+
+    Build one with :meth:`from_urdf`, :meth:`from_urdf_string` or the functions in
+    :mod:`vofabrik.robots`. The model is immutable; a configuration is a separate array ``q`` of
+    shape ``(n,)`` in [rad].
+
+    Attributes:
+        name: Robot name from the URDF.
+        joint_names: The ``n`` actuated joints, base to tip.
+        link_names: ``n + 2`` names: the base link, each joint's child link, then the tip link.
+        origins: Fixed transforms, shape ``(n + 1, 4, 4)``; see :mod:`vofabrik.robot.kinematics`.
+        axes: Unit joint axes in their joint frames, shape ``(n, 3)``.
+        lower: Lower joint limits [rad], shape ``(n,)``; ``-inf`` for continuous joints.
+        upper: Upper joint limits [rad], shape ``(n,)``; ``+inf`` for continuous joints.
+        velocity: Joint speed limits [rad/s], shape ``(n,)``; ``+inf`` where the URDF gives none.
+        capsules: Collision geometry of the links.
+        homes: Named configurations, e.g. ``"extended"`` and ``"wrapped"`` for the built-ins.
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    link_names: tuple[str, ...]
+    origins: np.ndarray
+    axes: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    capsules: Capsules
+    homes: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("origins", "axes", "lower", "upper", "velocity"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        homes = {k: _frozen(v) for k, v in self.homes.items()}
+        object.__setattr__(self, "homes", MappingProxyType(homes))
+
+    # ---- construction -------------------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(
+        cls, path: str | Path, base_link: str | None = None, tip_link: str | None = None
+    ) -> Robot:
+        """Load the chain from ``base_link`` to ``tip_link`` of a URDF file.
+
+        Args:
+            path: URDF file.
+            base_link: Root of the chain; default the URDF's root link.
+            tip_link: End of the chain; default the URDF's only leaf link.
+
+        Raises:
+            UrdfError: The file is malformed, a link is missing, the links form no tree, or the
+                chain holds a joint type other than revolute, continuous or fixed.
+        """
+        from vofabrik.robot.urdf import parse_chain
+
+        return cls(**parse_chain(Path(path), base_link=base_link, tip_link=tip_link))
+
+    @classmethod
+    def from_urdf_string(
+        cls, text: str, base_link: str | None = None, tip_link: str | None = None
+    ) -> Robot:
+        """Like :meth:`from_urdf`, from the URDF's XML text."""
+        from vofabrik.robot.urdf import parse_chain
+
+        return cls(**parse_chain(text, base_link=base_link, tip_link=tip_link))
+
+    # ---- sizes and names ----------------------------------------------------------------------
+
+    @property
+    def n_joints(self) -> int:
+        """Number of actuated joints ``n``."""
+        return len(self.joint_names)
+
+    @property
+    def base_link(self) -> str:
+        return self.link_names[0]
+
+    @property
+    def tip_link(self) -> str:
+        return self.link_names[-1]
+
+    def joint_index(self, name: str) -> int:
+        """Index of joint ``name``; raises :class:`UnknownNameError` listing the joints."""
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise UnknownNameError("joint", name, self.joint_names) from None
+
+    @property
+    def link_lengths(self) -> np.ndarray:
+        """Distances between consecutive joint origins, then last joint to tip [m], ``(n,)``."""
+        p = self.forward_kinematics(np.zeros(self.n_joints))
+        return np.linalg.norm(np.diff(p, axis=0), axis=1)
+
+    @property
+    def reach(self) -> float:
+        """Upper bound on the tip's distance from the first joint's origin [m]."""
+        return float(self.link_lengths.sum())
+
+    # ---- configurations -----------------------------------------------------------------------
+
+    def home(self, name: str) -> np.ndarray:
+        """A named configuration (a fresh writable copy), shape ``(n,)`` [rad]."""
+        if name not in self.homes:
+            raise UnknownNameError("pose", name, tuple(self.homes))
+        return np.array(self.homes[name])
+
+    def validate_q(self, q: object, field: str = "q", *, check_limits: bool = True) -> np.ndarray:
+        """Return ``q`` as a float64 array of shape ``(n,)``, or raise naming what is wrong.
+
+        Raises:
+            InvalidInputError: wrong shape, NaN or infinite entries.
+            JointLimitError: an entry outside its limits (when ``check_limits``).
+        """
+        try:
+            arr = np.asarray(q, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InvalidInputError(field, q, "not an array of numbers") from None
+        if arr.shape != (self.n_joints,):
+            raise InvalidInputError(field, q, f"expected shape ({self.n_joints},), got {arr.shape}")
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            j = int(bad[0])
+            raise InvalidInputError(
+                f"{field}[{self.joint_names[j]}]", float(arr[j]), "must be finite"
+            )
+        if check_limits:
+            out = np.flatnonzero((arr < self.lower) | (arr > self.upper))
+            if out.size:
+                j = int(out[0])
+                raise JointLimitError(
+                    field,
+                    self.joint_names[j],
+                    float(arr[j]),
+                    float(self.lower[j]),
+                    float(self.upper[j]),
+                )
+        return np.ascontiguousarray(arr)
+
+    def within_limits(self, q: np.ndarray) -> bool:
+        """True when every entry of ``q`` lies inside its limits (exact comparison)."""
+        q = np.asarray(q, dtype=np.float64)
+        return bool(np.all((q >= self.lower) & (q <= self.upper)))
+
+    # ---- kinematics ---------------------------------------------------------------------------
+
+    def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
+        """Joint origins then the tip, in the base link's frame [m].
+
+        Args:
+            q: Configuration ``(n,)``, or a batch ``(m, n)`` [rad].
+
+        Returns:
+            ``(n + 1, 3)``, or ``(m, n + 1, 3)`` for a batch.
+        """
+        qa = np.ascontiguousarray(q, dtype=np.float64)
+        if qa.ndim == 2:
+            return kinematics.points_batch(self.origins, self.axes, qa)
+        return kinematics.points(self.origins, self.axes, self.validate_q(qa, check_limits=False))
+
+    def frames(self, q: np.ndarray) -> np.ndarray:
+        """Homogeneous link frames in the base frame, ``(n + 2, 4, 4)``: base, links, tip."""
+        q = self.validate_q(q, check_limits=False)
+        return kinematics.frames(self.origins, self.axes, q)
+
+    def tip(self, q: np.ndarray) -> np.ndarray:
+        """Tip position in the base frame [m], shape ``(3,)``."""
+        return self.forward_kinematics(q)[-1]
+
+    def capsules_world(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Link capsules in the base frame: ends ``a`` and ``b`` ``(m, 3)`` [m], radii ``(m,)``."""
+        f = self.frames(q)
+        c = self.capsules
+        a = kinematics.transform_points(f, c.frame, c.a)
+        b = kinematics.transform_points(f, c.frame, c.b)
+        return a, b, np.array(c.radius)

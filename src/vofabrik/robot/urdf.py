@@ -1,0 +1,361 @@
+"""URDF to chain arrays: the parsing is yourdfpy's, the chain extraction and checks are ours."""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yourdfpy
+from lxml import etree
+
+from vofabrik.errors import UnknownNameError, UnsupportedJointError, UrdfError
+from vofabrik.robot.model import Capsules
+
+_MOVING = ("revolute", "continuous")
+
+
+def _read(source: Path | str) -> tuple[str, str, Path | None]:
+    if isinstance(source, Path):
+        try:
+            return source.read_text(encoding="utf-8"), str(source), source.parent
+        except OSError as exc:
+            raise UrdfError(f"cannot read file: {exc.strerror}", source=str(source)) from None
+        except UnicodeDecodeError:
+            raise UrdfError("file is not UTF-8 text", source=str(source)) from None
+    return source, "<string>", None
+
+
+def _load(text: str, src: str) -> yourdfpy.URDF:
+    try:
+        root = etree.fromstring(text.encode("utf-8"))
+    except etree.XMLSyntaxError as exc:
+        raise UrdfError(f"malformed XML: {exc}", source=src) from None
+    if root.tag != "robot":
+        raise UrdfError(f"root element is <{root.tag}>, expected <robot>", source=src)
+    try:
+        return yourdfpy.URDF.load(
+            io.BytesIO(text.encode("utf-8")),
+            build_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
+        )
+    except Exception as exc:  # yourdfpy raises assorted types for bad content
+        raise UrdfError(f"invalid URDF content: {type(exc).__name__}: {exc}", source=src) from None
+
+
+def _origin(o: Any) -> np.ndarray:
+    if o is None:
+        return np.eye(4)
+    return np.asarray(o, dtype=np.float64).reshape(4, 4)
+
+
+def _finite(arr: np.ndarray, what: str, src: str, element: str) -> None:
+    if not np.all(np.isfinite(arr)):
+        raise UrdfError(
+            f"{what} of {element!r} is not finite: {arr.tolist()}", source=src, element=element
+        )
+
+
+def _capsule_xml(text: str) -> dict[str, list[tuple[np.ndarray, float, float]]]:
+    """Capsule geometry (an extension yourdfpy drops), by link: (origin, radius, length)."""
+    out: dict[str, list[tuple[np.ndarray, float, float]]] = {}
+    root = etree.fromstring(text.encode("utf-8"))
+    for link in root.findall("link"):
+        for col in link.findall("collision"):
+            cap = col.find("geometry/capsule")
+            if cap is None:
+                continue
+            t = np.eye(4)
+            o = col.find("origin")
+            if o is not None:
+                xyz = [float(v) for v in o.get("xyz", "0 0 0").split()]
+                rpy = [float(v) for v in o.get("rpy", "0 0 0").split()]
+                t = _rpy_xyz(rpy, xyz)
+            out.setdefault(link.get("name", ""), []).append(
+                (t, float(cap.get("radius", "nan")), float(cap.get("length", "nan")))
+            )
+    return out
+
+
+def _rpy_xyz(rpy: list[float], xyz: list[float]) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
+    t = np.eye(4)
+    t[:3, :3] = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+    t[:3, 3] = xyz
+    return t
+
+
+def _segment_capsule(t: np.ndarray, half: np.ndarray, radius: float):
+    """Capsule from ``-half`` to ``+half`` in a shape frame ``t``, returned in the link frame."""
+    c = t[:3, 3]
+    d = t[:3, :3] @ half
+    return c - d, c + d, radius
+
+
+def _box_capsule(t: np.ndarray, size: np.ndarray):
+    """A capsule covering a box: along its longest side, radius the half-diagonal of the rest."""
+    k = int(np.argmax(size))
+    rest = np.delete(size, k)
+    half = np.zeros(3)
+    half[k] = size[k] / 2.0
+    return _segment_capsule(t, half, float(np.hypot(*(rest / 2.0))))
+
+
+def _mesh_capsule(t: np.ndarray, mesh: Any, base_dir: Path | None, src: str, link: str):
+    import trimesh
+
+    name = str(mesh.filename)
+    rel = name.split("://", 1)[-1]
+    candidates = [Path(rel)] + ([base_dir / rel] if base_dir else [])
+    path = next((p for p in candidates if p.is_file()), None)
+    if path is None:
+        raise UrdfError(
+            f"collision mesh {name!r} of link {link!r} not found (looked in "
+            f"{[str(p) for p in candidates]}); give the link a primitive collision shape",
+            source=src,
+            element=link,
+        )
+    loaded: Any = trimesh.load(path, force="mesh")
+    scale = np.ones(3) if mesh.scale is None else np.broadcast_to(mesh.scale, 3)
+    v = np.asarray(loaded.vertices) * scale
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    centre = np.eye(4)
+    centre[:3, 3] = (lo + hi) / 2.0
+    return _box_capsule(t @ centre, hi - lo)
+
+
+def _link_capsules(link: Any, extra: list, base_dir: Path | None, src: str) -> list:
+    out = []
+    for col in link.collisions:
+        t = _origin(col.origin)
+        g = col.geometry
+        if g.cylinder is not None:
+            r, length = float(g.cylinder.radius), float(g.cylinder.length)
+            cap = _segment_capsule(t, np.array([0.0, 0.0, length / 2.0]), r)
+        elif g.sphere is not None:
+            c = t[:3, 3]
+            cap = (c, c, float(g.sphere.radius))
+        elif g.box is not None:
+            cap = _box_capsule(t, np.asarray(g.box.size, dtype=np.float64))
+        elif g.mesh is not None:
+            cap = _mesh_capsule(t, g.mesh, base_dir, src, link.name)
+        else:
+            continue  # an unknown shape: capsules are read from the XML below
+        out.append(cap)
+    for t, r, length in extra:
+        out.append(_segment_capsule(t, np.array([0.0, 0.0, length / 2.0]), r))
+    for a, b, r in out:
+        if not (np.isfinite(r) and r >= 0.0) or not np.all(np.isfinite(np.r_[a, b])):
+            raise UrdfError(
+                f"collision shape of link {link.name!r} has a bad size (radius {r})",
+                source=src,
+                element=link.name,
+            )
+    return out
+
+
+def _tree(urdf: yourdfpy.URDF, src: str) -> tuple[dict, dict, set[str]]:
+    robot = urdf.robot
+    links = [lk.name for lk in robot.links]
+    seen: set[str] = set()
+    for name in links:
+        if name in seen:
+            raise UrdfError(f"link {name!r} is defined twice", source=src, element=name)
+        seen.add(name)
+    parent_joint: dict[str, Any] = {}
+    children: dict[str, list[Any]] = {name: [] for name in links}
+    for j in robot.joints:
+        for end in (j.parent, j.child):
+            if end not in seen:
+                raise UrdfError(
+                    f"joint {j.name!r} refers to unknown link {end!r}", source=src, element=j.name
+                )
+        if j.child in parent_joint:
+            raise UrdfError(
+                f"link {j.child!r} is the child of two joints ({parent_joint[j.child].name!r} "
+                f"and {j.name!r}): the links form a loop, not a tree",
+                source=src,
+                element=j.name,
+            )
+        parent_joint[j.child] = j
+        children[j.parent].append(j)
+    return parent_joint, children, seen
+
+
+def _root(parent_joint: dict, links: set[str], src: str, order: list[str]) -> str:
+    roots = [name for name in order if name not in parent_joint]
+    if len(roots) != 1:
+        why = "no root link (the joints form a loop)" if not roots else f"several roots {roots}"
+        raise UrdfError(f"the links form no single tree: {why}", source=src)
+    return roots[0]
+
+
+def _leaves_below(base: str, children: dict) -> list[str]:
+    out, stack = [], [base]
+    while stack:
+        name = stack.pop()
+        kids = children[name]
+        if not kids:
+            out.append(name)
+        stack.extend(j.child for j in reversed(kids))
+    return out
+
+
+def _path(base: str, tip: str, parent_joint: dict, src: str) -> list[Any]:
+    path: list[Any] = []
+    name = tip
+    guard = 0
+    while name != base:
+        if name not in parent_joint:
+            raise UrdfError(
+                f"tip link {tip!r} is not below base link {base!r}", source=src, element=tip
+            )
+        j = parent_joint[name]
+        path.append(j)
+        name = j.parent
+        guard += 1
+        if guard > len(parent_joint) + 1:
+            raise UrdfError("the joints form a loop", source=src)
+    return path[::-1]
+
+
+def parse_chain(
+    source: Path | str, base_link: str | None = None, tip_link: str | None = None
+) -> dict[str, Any]:
+    """Extract the revolute chain from ``base_link`` to ``tip_link``; see ``Robot.from_urdf``.
+
+    Returns:
+        The keyword arguments of :class:`vofabrik.robot.model.Robot`.
+    """
+    text, src, base_dir = _read(source)
+    urdf = _load(text, src)
+    parent_joint, children, links = _tree(urdf, src)
+    order = [lk.name for lk in urdf.robot.links]
+    if base_link is None:
+        base_link = _root(parent_joint, links, src, order)
+    elif base_link not in links:
+        raise UnknownNameError("link", base_link, order)
+    if tip_link is None:
+        leaves = _leaves_below(base_link, children)
+        if len(leaves) != 1:
+            raise UrdfError(
+                f"link {base_link!r} has {len(leaves)} leaf links below it {leaves}; "
+                "pass tip_link to choose one",
+                source=src,
+            )
+        tip_link = leaves[0]
+    elif tip_link not in links:
+        raise UnknownNameError("link", tip_link, order)
+    path = _path(base_link, tip_link, parent_joint, src)
+    link_by_name = {lk.name: lk for lk in urdf.robot.links}
+    capsule_ext = _capsule_xml(text)
+
+    origins: list[np.ndarray] = []
+    axes: list[np.ndarray] = []
+    lower: list[float] = []
+    upper: list[float] = []
+    velocity: list[float] = []
+    names: list[str] = []
+    link_names = [base_link]
+    frame_idx, ca, cb, cr = [], [], [], []
+    acc = np.eye(4)  # current link frame relative to the last moving frame
+
+    def add_geometry(link_name: str) -> None:
+        for a, b, r in _link_capsules(
+            link_by_name[link_name], capsule_ext.get(link_name, []), base_dir, src
+        ):
+            frame_idx.append(len(origins))
+            ca.append(acc[:3, :3] @ a + acc[:3, 3])
+            cb.append(acc[:3, :3] @ b + acc[:3, 3])
+            cr.append(r)
+
+    add_geometry(base_link)
+    for j in path:
+        t = _origin(j.origin)
+        _finite(t, "origin", src, j.name)
+        if j.type == "fixed":
+            acc = acc @ t
+            add_geometry(j.child)
+            continue
+        if j.type not in _MOVING:
+            raise UnsupportedJointError(j.name, j.type, source=src)
+        axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float)
+        _finite(axis, "axis", src, j.name)
+        norm = float(np.linalg.norm(axis))
+        if norm < 1e-12:
+            raise UrdfError(f"joint {j.name!r} has a zero axis", source=src, element=j.name)
+        lo, hi, vel = _limits(j, src)
+        origins.append(acc @ t)
+        axes.append(axis / norm)
+        lower.append(lo)
+        upper.append(hi)
+        velocity.append(vel)
+        names.append(j.name)
+        link_names.append(j.child)
+        acc = np.eye(4)
+        add_geometry(j.child)
+    if not names:
+        raise UrdfError(f"no revolute joint between {base_link!r} and {tip_link!r}", source=src)
+    origins.append(acc)
+    link_names.append(tip_link)
+    capsules = Capsules(
+        frame=np.array(frame_idx, dtype=np.int64),
+        a=np.array(ca, dtype=np.float64).reshape(-1, 3),
+        b=np.array(cb, dtype=np.float64).reshape(-1, 3),
+        radius=np.array(cr, dtype=np.float64),
+    )
+    return {
+        "name": urdf.robot.name or "robot",
+        "joint_names": tuple(names),
+        "link_names": tuple(link_names),
+        "origins": np.array(origins),
+        "axes": np.array(axes),
+        "lower": np.array(lower),
+        "upper": np.array(upper),
+        "velocity": np.array(velocity),
+        "capsules": capsules,
+    }
+
+
+def _limits(j: Any, src: str) -> tuple[float, float, float]:
+    lim = j.limit
+    vel = math.inf
+    if lim is not None and lim.velocity is not None:
+        vel = float(lim.velocity)
+        if math.isnan(vel) or vel < 0.0:
+            raise UrdfError(
+                f"joint {j.name!r} has velocity limit {vel}; it must be >= 0",
+                source=src,
+                element=j.name,
+            )
+        if vel == 0.0:  # a common placeholder for "not given"
+            vel = math.inf
+    if j.type == "continuous":
+        return -math.inf, math.inf, vel
+    if lim is None or lim.lower is None or lim.upper is None:
+        raise UrdfError(
+            f"revolute joint {j.name!r} needs <limit lower=... upper=...>",
+            source=src,
+            element=j.name,
+        )
+    lo, hi = float(lim.lower), float(lim.upper)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+        raise UrdfError(
+            f"joint {j.name!r} has limits lower={lo} upper={hi}", source=src, element=j.name
+        )
+    return lo, hi, vel

@@ -1,0 +1,111 @@
+"""Joint-limited FABRIK and plain FABRIK."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vofabrik
+from vofabrik import IKStatus, fabrik
+
+
+def seeded_targets(robot, seed: int, m: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    qs = rng.uniform(robot.lower, robot.upper, size=(m, robot.n_joints))
+    return robot.forward_kinematics(qs)[:, -1]
+
+
+def test_thousand_reachable_targets(arm):
+    q0 = arm.home("extended")
+    targets = seeded_targets(arm, 12345, 1000)
+    results = [vofabrik.solve_ik(arm, t, q0) for t in targets]
+    reached = np.array([np.linalg.norm(arm.tip(r.q) - t) < 1e-3 for r, t in zip(results, targets)])
+    assert reached.mean() >= 0.99
+    for r in results:  # exactly inside: no tolerance on the wrong side
+        assert np.all(r.q >= arm.lower) and np.all(r.q <= arm.upper)
+    # the record tells the truth about the tip
+    for r, t in zip(results[:50], targets[:50]):
+        assert r.residual == pytest.approx(np.linalg.norm(arm.tip(r.q) - t), abs=1e-12)
+        assert (r.status is IKStatus.CONVERGED) == (r.residual <= 1e-4)
+
+
+def test_from_wrapped_start(arm):
+    q0 = arm.home("wrapped")
+    targets = seeded_targets(arm, 7, 100)
+    results = [vofabrik.solve_ik(arm, t, q0) for t in targets]
+    assert np.mean([r.converged for r in results]) >= 0.95
+    assert all(arm.within_limits(r.q) for r in results)
+
+
+def test_bit_identical_reruns(arm):
+    t = seeded_targets(arm, 3, 1)[0]
+    q0 = arm.home("wrapped")
+    a = vofabrik.solve_ik(arm, t, q0)
+    b = vofabrik.solve_ik(arm, t, q0)
+    assert a.q.tobytes() == b.q.tobytes()
+    assert (a.iterations, a.residual, a.status) == (b.iterations, b.residual, b.status)
+
+
+def test_unreachable_target_points_the_arm_at_it(arm):
+    r = vofabrik.solve_ik(arm, [5.0, 0.0, 1.0], arm.home("extended"))
+    assert r.status is IKStatus.UNREACHABLE
+    assert arm.within_limits(r.q)
+    assert r.residual == pytest.approx(np.linalg.norm([5.0, 0.0, 1.0]) - arm.reach, abs=0.02)
+
+
+def test_within_reach_but_outside_the_limits_is_not_converged():
+    # three yaw joints of ±0.1 rad cannot turn the tip 90° round, though it is within reach
+    snake = vofabrik.robots.snake(3, link_length=0.15, limit=0.1, axes=["yaw"] * 3)
+    r = vofabrik.solve_ik(snake, [0.0, 0.4, 0.0])
+    assert r.status is IKStatus.NOT_CONVERGED
+    np.testing.assert_array_equal(r.q, 0.1)  # as close as the limits allow
+
+
+def test_result_is_read_only(arm):
+    r = vofabrik.solve_ik(arm, [1.0, 1.0, 0.5])
+    with pytest.raises(ValueError):
+        r.q[0] = 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"target": [np.nan, 0, 0]}, "target"),
+        ({"target": [1, 2]}, "target"),
+        ({"target": "abc"}, "target"),
+        ({"target": [1, 0, 0], "q0": np.full(19, 2.0)}, "q0"),
+        ({"target": [1, 0, 0], "tol": -1.0}, "tol"),
+        ({"target": [1, 0, 0], "max_iter": 2.5}, "max_iter"),
+    ],
+)
+def test_bad_input_names_the_field(arm, kwargs, field):
+    with pytest.raises(vofabrik.VofabrikError, match=field):
+        vofabrik.solve_ik(arm, **kwargs)
+
+
+def test_best_angle_stays_inside():
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        lo, hi = np.sort(rng.uniform(-4, 4, 2))
+        cur = rng.uniform(lo, hi)
+        want = rng.uniform(-np.pi, np.pi)
+        got = fabrik.best_angle(want, lo, hi, cur)
+        assert lo <= got <= hi
+        # no admissible sample is closer to `want` on the circle
+        grid = np.linspace(lo, hi, 2001)
+        assert 1 - np.cos(got - want) <= np.min(1 - np.cos(grid - want)) + 1e-6
+
+
+def test_plain_fabrik_keeps_lengths_and_reaches():
+    rng = np.random.default_rng(1)
+    pts = np.cumsum(rng.normal(size=(8, 3)) * 0.2, axis=0)
+    lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    target = pts[0] + np.array([0.3, 0.2, -0.1]) * lengths.sum() / 0.4
+    out, it, res, reachable = fabrik.fabrik_points(pts, target, 1e-6, 200)
+    assert reachable and res < 1e-6 and it > 0
+    np.testing.assert_allclose(np.linalg.norm(np.diff(out, axis=0), axis=1), lengths, rtol=1e-9)
+    np.testing.assert_array_equal(out[0], pts[0])
+    far = pts[0] + np.array([10.0, 0, 0])
+    out, _, res, reachable = fabrik.fabrik_points(pts, far, 1e-6, 200)
+    assert not reachable
+    assert res == pytest.approx(10.0 - lengths.sum())
