@@ -1,0 +1,1 @@
+"""Geometry kernels: distances, sphere covers, forbidden joint-angle intervals (compiled)."""

@@ -1,0 +1,60 @@
+"""Closest-point distances between segments and points (compiled), the solver's own checks."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def point_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance from point ``x`` to segment ``a``-``b`` (all ``(3,)``) [m]."""
+    ab0, ab1, ab2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    ax0, ax1, ax2 = x[0] - a[0], x[1] - a[1], x[2] - a[2]
+    den = ab0 * ab0 + ab1 * ab1 + ab2 * ab2
+    t = 0.0
+    if den > 0.0:
+        t = (ax0 * ab0 + ax1 * ab1 + ax2 * ab2) / den
+        t = min(1.0, max(0.0, t))
+    d0, d1, d2 = ax0 - t * ab0, ax1 - t * ab1, ax2 - t * ab2
+    return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+
+
+@njit(cache=True)
+def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
+    """Distance between segments ``p1``-``q1`` and ``p2``-``q2`` (all ``(3,)``) [m].
+
+    Closest points by the clamped parametric method (Ericson, *Real-Time Collision Detection*,
+    5.1.9), with degenerate (point) segments handled.
+    """
+    d1 = q1 - p1
+    d2 = q2 - p2
+    r = p1 - p2
+    a = np.sum(d1 * d1)
+    e = np.sum(d2 * d2)
+    f = np.sum(d2 * r)
+    eps = 1e-18
+    if a <= eps and e <= eps:
+        return np.sqrt(np.sum(r * r))
+    if a <= eps:
+        s = 0.0
+        t = min(1.0, max(0.0, f / e))
+    else:
+        c = np.sum(d1 * r)
+        if e <= eps:
+            t = 0.0
+            s = min(1.0, max(0.0, -c / a))
+        else:
+            b = np.sum(d1 * d2)
+            den = a * e - b * b
+            s = min(1.0, max(0.0, (b * f - c * e) / den)) if den > eps * a * e else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t = 0.0
+                s = min(1.0, max(0.0, -c / a))
+            elif t > 1.0:
+                t = 1.0
+                s = min(1.0, max(0.0, (b - c) / a))
+    c1 = p1 + d1 * s
+    c2 = p2 + d2 * t
+    return np.sqrt(np.sum((c1 - c2) ** 2))

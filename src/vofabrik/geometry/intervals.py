@@ -1,0 +1,168 @@
+"""The forbidden interval of one revolute joint against one sphere, in closed form.
+
+Rotating joint ``j`` (pivot ``p``, unit axis ``a``, base frame) by ``θ`` turns every point ``x`` of
+its link about the axis: ``x(θ) - p = R(a, θ)(x - p)``. For an obstacle sphere ``(c, r)`` and
+``d = c - p``, the dot product ``d · (x(θ) - p)`` equals ``α cos θ + β sin θ + γ`` with, for
+``w = x - p`` (taken at ``θ = 0``),
+
+    γ = (a·d)(a·w),   α = d·w - γ,   β = d·(a × w).
+
+Both link shapes below reduce contact to ``α cos θ + β sin θ > t``: with ``A = √(α² + β²)`` and
+``φ = atan2(β, α)`` the forbidden angles are the open interval ``(φ - δ, φ + δ)``, ``δ = acos(t/A)``;
+empty when ``t ≥ A``, the whole circle when ``t < -A``.
+
+* A *point* (link sphere of radius ``ρ`` at ``x``): contact when ``|x(θ) - c| < ρ + r``, that is
+  ``t = (|w|² + |d|² - (ρ + r)²) / 2 - γ``.
+* A *segment* from the pivot, length ``L``, direction ``u`` (``w = u``): the distance from ``c`` to
+  the segment falls as ``d·u`` grows, so contact is ``d·u > s*`` with ``R = ρ + r`` and
+  ``s* = √(|d|² - R²)`` when that is ``≤ L``, else ``(|d|² + L² - R²) / (2L)``; no direction
+  touches when ``|d| ≥ L + R``; every direction when ``|d| ≤ R``. Then ``t = s* - γ``.
+
+The functions return ``(φ, δ)`` with ``δ = -1`` for "empty" and ``δ = π`` (or more) for "every
+angle"; ``φ`` is then meaningless.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+EMPTY = -1.0
+FULL = 4.0  # > π: the whole circle
+
+
+@njit(cache=True, inline="always")
+def _abg(a: np.ndarray, d: np.ndarray, w: np.ndarray) -> tuple[float, float, float]:
+    ad = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
+    aw = a[0] * w[0] + a[1] * w[1] + a[2] * w[2]
+    gamma = ad * aw
+    alpha = d[0] * w[0] + d[1] * w[1] + d[2] * w[2] - gamma
+    cx = a[1] * w[2] - a[2] * w[1]
+    cy = a[2] * w[0] - a[0] * w[2]
+    cz = a[0] * w[1] - a[1] * w[0]
+    beta = d[0] * cx + d[1] * cy + d[2] * cz
+    return alpha, beta, gamma
+
+
+@njit(cache=True, inline="always")
+def _interval(alpha: float, beta: float, t: float) -> tuple[float, float]:
+    amp = np.sqrt(alpha * alpha + beta * beta)
+    if t >= amp:
+        return 0.0, EMPTY
+    if t < -amp or amp < 1e-15:
+        return 0.0, FULL
+    return np.arctan2(beta, alpha), np.arccos(t / amp)
+
+
+@njit(cache=True)
+def point_interval(p: np.ndarray, a: np.ndarray, x: np.ndarray, rho: float, c: np.ndarray,
+                   r: float) -> tuple[float, float]:
+    """Forbidden angles of a link sphere at ``x`` (angle 0, radius ``rho``) against ``(c, r)``.
+
+    Args:
+        p: Pivot ``(3,)`` [m]. a: Unit axis ``(3,)``. x: Sphere centre at angle 0 ``(3,)`` [m].
+        rho: Link sphere radius [m]. c: Obstacle centre ``(3,)`` [m]. r: Obstacle radius [m].
+
+    Returns:
+        ``(φ, δ)``: the open interval ``(φ - δ, φ + δ)`` [rad]; ``δ < 0`` when empty, ``δ > π``
+        when every angle collides.
+    """
+    w = x - p
+    d = c - p
+    alpha, beta, gamma = _abg(a, d, w)
+    rr = rho + r
+    t = 0.5 * (np.sum(w * w) + np.sum(d * d) - rr * rr) - gamma
+    return _interval(alpha, beta, t)
+
+
+@njit(cache=True)
+def segment_interval(p: np.ndarray, a: np.ndarray, u: np.ndarray, length: float, rho: float,
+                     c: np.ndarray, r: float) -> tuple[float, float]:
+    """Forbidden angles of a capsule from the pivot against a sphere ``(c, r)``.
+
+    Args:
+        p: Pivot ``(3,)`` [m]. a: Unit axis ``(3,)``. u: Unit direction of the segment at angle 0.
+        length: Segment length ``L`` [m]. rho: Capsule radius [m].
+        c: Obstacle centre ``(3,)`` [m]. r: Obstacle radius [m].
+
+    Returns:
+        ``(φ, δ)`` as :func:`point_interval`.
+    """
+    d = c - p
+    dd = np.sum(d * d)
+    rr = rho + r
+    if dd <= rr * rr:
+        return 0.0, FULL
+    if np.sqrt(dd) >= length + rr:
+        return 0.0, EMPTY
+    s = np.sqrt(dd - rr * rr)
+    if s > length:
+        s = (dd + length * length - rr * rr) / (2.0 * length)
+    alpha, beta, gamma = _abg(a, d, u)
+    return _interval(alpha, beta, s - gamma)
+
+
+@njit(cache=True)
+def free_piece(lo: float, hi: float, ref: float, phis: np.ndarray, deltas: np.ndarray,
+               count: int, pad: float) -> tuple[float, float, bool]:
+    """The connected piece of ``[lo, hi]`` minus forbidden intervals that holds ``ref``.
+
+    Args:
+        lo, hi: Admissible range [rad], ``lo <= hi``.
+        ref: Reference angle [rad] (the joint's angle at the start of the step).
+        phis, deltas: Forbidden open intervals ``(φ - δ, φ + δ)``; the first ``count`` are used.
+        pad: Extra width added to each interval [rad] (numerical safety).
+
+    Returns:
+        ``(plo, phi, ok)``. When ``ref`` itself is forbidden or outside ``[lo, hi]``, ``ok`` is
+        False and the piece is the nearest free piece to ``ref`` (``plo > phi`` when none).
+    """
+    two_pi = 2.0 * np.pi
+    # collect the representatives of the forbidden intervals that meet [lo, hi] (unclipped, so
+    # that a clipped end is never mistaken for a free boundary)
+    m = 0
+    starts = np.empty(3 * count + 1)
+    ends = np.empty(3 * count + 1)
+    for i in range(count):
+        dl = deltas[i]
+        if dl < 0.0:
+            continue
+        if dl >= np.pi:
+            return lo, lo - 1.0, False
+        s0 = phis[i] - dl - pad
+        e0 = phis[i] + dl + pad
+        k = np.floor((lo - e0) / two_pi)
+        s = s0 + k * two_pi
+        e = e0 + k * two_pi
+        while s <= hi:
+            if e >= lo:
+                starts[m] = s
+                ends[m] = e
+                m += 1
+            s += two_pi
+            e += two_pi
+    if m == 0:
+        return lo, hi, lo <= ref <= hi
+    order = np.argsort(starts[:m])
+    # walk the free gaps in order
+    best_lo = lo
+    best_hi = lo - 1.0
+    best_dist = np.inf
+    cursor = lo
+    for idx in range(m + 1):
+        if idx < m:
+            gs, ge = cursor, starts[order[idx]]
+        else:
+            gs, ge = cursor, hi
+        if ge >= gs:
+            # a free gap [gs, ge]: its ends are ends of padded open intervals, or lo / hi
+            if gs <= ref <= ge:
+                return gs, ge, True
+            dist = gs - ref if ref < gs else ref - ge
+            if dist < best_dist:
+                best_dist = dist
+                best_lo = gs
+                best_hi = ge
+        if idx < m:
+            cursor = max(cursor, ends[order[idx]])
+    return best_lo, best_hi, False

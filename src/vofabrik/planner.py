@@ -1,0 +1,301 @@
+"""The time-stepped VO-FABRIK planner.
+
+Each step of ``time_step``: the tip's truncated velocity obstacle picks the admissible tip velocity
+closest to the preferred one (towards the current goal at ``max_speed``); the IK phase
+(:mod:`vofabrik.vo`) places the arm, each joint bounded by its limits and its speed limit over the
+step; then the new configuration and the straight joint-space motion to it are checked at sub-steps
+with the solver's own distance code (:mod:`vofabrik.safety`). On failure a shorter tip step is
+tried, then the arm holds still (after checking that holding is safe against moving obstacles);
+when even that fails, the run ends there. Every configuration returned is inside the limits and
+clear by the margin, along the motion as well.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from vofabrik import safety, tip_vo, vo
+from vofabrik.errors import InvalidInputError
+from vofabrik.geometry.cover import segment_spheres
+from vofabrik.robot.collision_model import CollisionModel
+from vofabrik.scene.scene import Scene
+from vofabrik.solver import PULL_WINDOW, TIP_WEIGHT
+from vofabrik.trajectory import GoalRecord, GoalStatus, StepRecord, StepStatus, Trajectory
+
+#: Tip-step fractions tried in turn when a step fails its check.
+STEP_SCALES = (1.0, 0.5, 0.25)
+#: A goal is blocked after this many steps without 1 mm of progress.
+STALL_STEPS = 25
+#: FABRIK iterations per try of a step.
+STEP_ITERATIONS = 30
+#: Largest point motion between checked sub-steps [m].
+RESOLUTION = 0.002
+#: Tip velocities tried per step (the truncated-VO choice first, then the next closest).
+CANDIDATES = 6
+#: Largest gap between the spheres that cover a moving sphere's sweep over a step [m].
+SWEEP_SPACING = 0.02
+
+
+@dataclass(frozen=True)
+class _Arrays:
+    """The scene as flat arrays for the kernels."""
+
+    cm: CollisionModel
+    centers: np.ndarray
+    radii: np.ndarray
+    velocities: np.ndarray
+    moving: np.ndarray
+    bias: np.ndarray
+
+
+def _arrays(scene: Scene) -> _Arrays:
+    s = scene.spheres
+    return _Arrays(
+        cm=CollisionModel.from_robot(scene.robot),
+        centers=np.ascontiguousarray(s.centers),
+        radii=np.ascontiguousarray(s.radii),
+        velocities=np.ascontiguousarray(s.velocities),
+        moving=np.flatnonzero(s.moving),
+        bias=np.array([0.0, 0.0, 1.0]),
+    )
+
+
+def _interval_spheres(arr: _Arrays, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
+    """Obstacle spheres for the joint intervals over ``[t0, t1]``: moving ones swept."""
+    static = np.ones(len(arr.radii), dtype=bool)
+    static[arr.moving] = False
+    cs = [arr.centers[static] + 0.0]
+    rs = [arr.radii[static]]
+    for i in arr.moving:
+        a = arr.centers[i] + t0 * arr.velocities[i]
+        b = arr.centers[i] + t1 * arr.velocities[i]
+        c, r = segment_spheres(a, b, float(arr.radii[i]), SWEEP_SPACING)
+        cs.append(c)
+        rs.append(r)
+    return np.ascontiguousarray(np.concatenate(cs)), np.ascontiguousarray(np.concatenate(rs))
+
+
+def start_clearance(scene: Scene) -> tuple[float, str]:
+    """Clearance of the scene's start configuration [m] and what it is measured to."""
+    robot = scene.robot
+    arr = _arrays(scene)
+    c = robot.capsules
+    d, kind, i, k = safety.clearance(
+        robot.origins, robot.axes, c.frame, c.a, c.b, c.radius, scene.start, arr.centers,
+        arr.radii, np.inf,
+    )
+    if kind < 0:
+        return float(d), "nothing"
+    link = robot.link_names[int(c.frame[i])]
+    if kind == 0:
+        return float(d), f"link {link!r} and obstacles[{int(scene.spheres.owner[k])}]"
+    return float(d), f"links {link!r} and {robot.link_names[int(c.frame[k])]!r}"
+
+
+def validate_start(scene: Scene) -> None:
+    """Raise :class:`InvalidInputError` (field ``start``) if the start is not clear by the margin."""
+    d, what = start_clearance(scene)
+    if d < scene.margin:
+        raise InvalidInputError(
+            "start", [round(float(v), 6) for v in scene.start],
+            f"in collision: clearance {d:.4f} m between {what} is below the margin "
+            f"{scene.margin} m",
+        )
+
+
+class _Run:
+    """State of one planning run."""
+
+    def __init__(self, scene: Scene, resolution: float) -> None:
+        self.scene = scene
+        self.robot = scene.robot
+        self.arr = _arrays(scene)
+        self.res = resolution
+        self.inflate = scene.margin + resolution + 1e-6
+        self.ts = scene.time_step
+        vel = self.robot.velocity * self.ts * (1.0 - 1e-12)
+        self.rate = np.where(np.isfinite(vel), vel, np.inf)
+        self.need = scene.margin + resolution
+
+    def tip(self, q: np.ndarray) -> np.ndarray:
+        return self.robot.forward_kinematics(q)[-1]
+
+    def range_for(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.maximum(self.robot.lower, q - self.rate)
+        hi = np.minimum(self.robot.upper, q + self.rate)
+        return np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+
+    def motion(self, q0: np.ndarray, q1: np.ndarray, t0: float) -> tuple[float, int]:
+        r, c, a = self.robot, self.robot.capsules, self.arr
+        d, n = safety.motion_clearance(
+            r.origins, r.axes, c.frame, c.a, c.b, c.radius, q0, q1, t0, t0 + self.ts,
+            a.centers, a.radii, a.velocities, a.cm.reach, self.res, np.inf,
+        )
+        return float(d), int(n)
+
+    def velocities(self, tip: np.ndarray, goal: np.ndarray, t: float) -> np.ndarray:
+        gap = goal - tip
+        dist = float(np.linalg.norm(gap))
+        speed = min(self.scene.max_speed, dist / self.ts)
+        v_pref = gap / dist * speed if dist > 0 else np.zeros(3)
+        a = self.arr
+        return tip_vo.choose_velocities(
+            tip, v_pref, tip_vo.DIRECTIONS, tip_vo.SPEEDS, a.centers + t * a.velocities,
+            a.velocities, a.radii, a.cm.tip_radius + self.scene.margin, self.ts, CANDIDATES,
+        )
+
+    def ik(self, q: np.ndarray, target: np.ndarray, t: float):
+        lo, hi = self.range_for(q)
+        oc, orr = _interval_spheres(self.arr, t, t + self.ts)
+        r, cm = self.robot, self.arr.cm
+        return vo.vo_solve(
+            r.origins, r.axes, lo, hi, q, target, 1e-4, STEP_ITERATIONS, PULL_WINDOW,
+            TIP_WEIGHT, cm.item_start, cm.item_kind, cm.item_vec, cm.item_len, cm.item_rho,
+            cm.extent, oc, orr, cm.cover_start, cm.cover_local, cm.cover_r, self.inflate,
+            self.arr.bias, cm.link_radius,
+        )
+
+    def step(self, q: np.ndarray, goal: np.ndarray, t: float):
+        """One planning step from ``q`` at time ``t``: (new q, status, figures) or None."""
+        tip = self.tip(q)
+        dist = float(np.linalg.norm(goal - tip))
+        iters = 0
+        for n_try, v in enumerate(self.velocities(tip, goal, t)):
+            for scale in STEP_SCALES:
+                target = tip + v * self.ts * scale
+                q_new, it, _, found = self.ik(q, target, t)
+                iters += int(it)
+                if not found:
+                    continue
+                new_tip = self.tip(q_new)
+                resid = float(np.linalg.norm(new_tip - target))
+                step_len = float(np.linalg.norm(v)) * self.ts * scale
+                if np.linalg.norm(goal - new_tip) >= dist and resid > 0.5 * step_len:
+                    continue  # neither progress nor the step the tip's VO asked for
+                clear, sub = self.motion(q, q_new, t)
+                if clear >= self.need:
+                    full = n_try == 0 and scale == STEP_SCALES[0]
+                    status = StepStatus.MOVED if full else StepStatus.SHORTENED
+                    return q_new, status, iters, resid, clear, sub
+        clear, sub = self.motion(q, q, t)
+        if clear >= self.need:
+            return q.copy(), StepStatus.HELD, iters, 0.0, clear, sub
+        # holding is unsafe (a moving obstacle comes): any safe move will do
+        for v in self.velocities(tip, tip + 1e-9, t):
+            for scale in STEP_SCALES:
+                q_new, it, _, found = self.ik(q, tip + v * self.ts * scale, t)
+                iters += int(it)
+                if found:
+                    clear, sub = self.motion(q, q_new, t)
+                    if clear >= self.need:
+                        return q_new, StepStatus.SHORTENED, iters, 0.0, clear, sub
+        return None
+
+
+def goal_problem(scene: Scene, goal: np.ndarray, run: _Run) -> str | None:
+    """Why ``goal`` cannot be reached at all, or None."""
+    first = scene.robot.origins[0, :3, 3]
+    if np.linalg.norm(goal - first) > scene.robot.reach + scene.tolerance:
+        return "beyond reach"
+    a = run.arr
+    static = np.ones(len(a.radii), dtype=bool)
+    static[a.moving] = False
+    gap = np.linalg.norm(a.centers[static] - goal, axis=1) - a.radii[static]
+    if gap.size and gap.min() < a.cm.tip_radius + scene.margin - scene.tolerance:
+        return "inside an obstacle"
+    return None
+
+
+def plan(
+    scene: Scene,
+    *,
+    resolution: float = RESOLUTION,
+    on_step: Callable[[StepRecord], None] | None = None,
+) -> Trajectory:
+    """Plan the tip through the scene's goals, in order, with VO-FABRIK.
+
+    Args:
+        scene: The scene (its start must be clear by the margin).
+        resolution: Largest point motion between checked sub-steps [m].
+        on_step: Called after every step (for progress bars).
+
+    Returns:
+        The trajectory; every configuration in it is inside the joint limits and clear by the
+        margin, also along the motion between consecutive points. If interrupted by
+        ``KeyboardInterrupt``, the part planned so far is returned with ``partial=True``.
+
+    Raises:
+        InvalidInputError: the start is in collision (closer than the margin).
+    """
+    validate_start(scene)
+    run = _Run(scene, resolution)
+    q = np.array(scene.start)
+    t = 0.0
+    positions = [q.copy()]
+    times = [0.0]
+    steps: list[StepRecord] = []
+    goals: list[GoalRecord] = []
+    ended = False
+    partial = False
+    try:
+        for gi, goal in enumerate(scene.goals):
+            if ended:
+                goals.append(GoalRecord(tuple(goal.tolist()), GoalStatus.SKIPPED, 0,
+                                        float(np.linalg.norm(run.tip(q) - goal))))
+                continue
+            status, n_steps = None, 0
+            if goal_problem(scene, goal, run):
+                status = GoalStatus.UNREACHABLE
+            best = np.inf
+            since = 0
+            while status is None:
+                dist = float(np.linalg.norm(run.tip(q) - goal))
+                if dist <= scene.tolerance:
+                    status = GoalStatus.REACHED
+                    break
+                if n_steps >= scene.max_steps:
+                    status = GoalStatus.OUT_OF_STEPS
+                    break
+                if dist < best - 1e-3:
+                    best, since = dist, 0
+                elif since >= STALL_STEPS:
+                    status = GoalStatus.BLOCKED
+                    break
+                t0 = time.perf_counter()
+                out = run.step(q, goal, t)
+                elapsed = time.perf_counter() - t0
+                if out is None:
+                    status = GoalStatus.BLOCKED
+                    ended = True
+                    break
+                q_new, st, iters, resid, clear, sub = out
+                t = t + scene.time_step
+                rec = StepRecord(t, gi, st, elapsed, iters, resid, clear,
+                                 float(np.max(np.abs(q_new - q))), sub)
+                q = q_new
+                positions.append(q.copy())
+                times.append(t)
+                steps.append(rec)
+                n_steps += 1
+                since += 1
+                if on_step is not None:
+                    on_step(rec)
+            goals.append(GoalRecord(tuple(goal.tolist()), status, n_steps,
+                                    float(np.linalg.norm(run.tip(q) - goal))))
+    except KeyboardInterrupt:
+        partial = True
+    meta = {
+        "scene": scene.name,
+        "robot": scene.robot_ref or scene.robot.name,
+        "time_step": scene.time_step,
+        "margin": scene.margin,
+        "tolerance": scene.tolerance,
+        "max_speed": scene.max_speed,
+        "resolution": resolution,
+    }
+    return Trajectory(scene.robot.joint_names, np.array(positions), np.array(times),
+                      tuple(goals), tuple(steps), partial, meta)

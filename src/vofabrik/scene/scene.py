@@ -1,0 +1,116 @@
+"""The scene: a robot, its start, obstacles, goals and the planning settings."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from vofabrik.errors import InvalidInputError
+from vofabrik.robot.model import Robot
+from vofabrik.scene.obstacles import Obstacle
+
+
+@dataclass(frozen=True, eq=False)
+class SphereSet:
+    """The obstacles as spheres.
+
+    Attributes:
+        centers: Centres at time 0 [m], ``(m, 3)``.
+        radii: Radii [m], ``(m,)``.
+        velocities: Constant velocities [m/s], ``(m, 3)``.
+        owner: Index of the obstacle each sphere covers, ``(m,)``.
+    """
+
+    centers: np.ndarray
+    radii: np.ndarray
+    velocities: np.ndarray
+    owner: np.ndarray
+
+    @property
+    def moving(self) -> np.ndarray:
+        """Mask of the moving spheres, ``(m,)``."""
+        return np.any(self.velocities != 0.0, axis=1)
+
+    def at(self, t: float) -> np.ndarray:
+        """Centres at time ``t`` [s], ``(m, 3)``."""
+        return self.centers + t * self.velocities
+
+
+def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise InvalidInputError(name, value, "must be finite and " + (">= 0" if allow_zero
+                                                                          else "> 0"))
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """Everything a planning run needs.
+
+    Attributes:
+        robot: The arm.
+        start: Start configuration [rad], ``(n,)``.
+        goals: Tip goals visited in order, base frame [m], ``(k, 3)``.
+        obstacles: Obstacle shapes.
+        time_step: Planning step [s].
+        max_speed: Tip speed towards the goal [m/s].
+        tolerance: A goal is reached when the tip is this close [m].
+        margin: Clearance every configuration keeps from obstacles and the arm itself [m].
+        max_steps: Step budget per goal.
+        name: A label for reports.
+        robot_ref: How the scene named its robot (a built-in name or a URDF path).
+    """
+
+    robot: Robot
+    start: np.ndarray
+    goals: np.ndarray
+    obstacles: tuple[Obstacle, ...] = ()
+    time_step: float = 0.2
+    max_speed: float = 0.1
+    tolerance: float = 0.005
+    margin: float = 0.01
+    max_steps: int = 500
+    name: str = "scene"
+    robot_ref: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        start = self.robot.validate_q(self.start, "start")
+        start.setflags(write=False)
+        object.__setattr__(self, "start", start)
+        goals = np.array(self.goals, dtype=np.float64)
+        if goals.ndim != 2 or goals.shape[1] != 3:
+            raise InvalidInputError("goals", self.goals, "expected a list of [x, y, z] points")
+        if not np.all(np.isfinite(goals)):
+            raise InvalidInputError("goals", self.goals, "must be finite")
+        goals.setflags(write=False)
+        object.__setattr__(self, "goals", goals)
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        _positive("time_step", self.time_step)
+        _positive("max_speed", self.max_speed)
+        _positive("tolerance", self.tolerance)
+        _positive("margin", self.margin, allow_zero=True)
+        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
+            raise InvalidInputError("max_steps", self.max_steps, "must be a positive integer")
+
+    @cached_property
+    def spheres(self) -> SphereSet:
+        """All obstacles as covering spheres (computed once)."""
+        cs, rs, vs, owner = [], [], [], []
+        for i, ob in enumerate(self.obstacles):
+            c, r = ob.spheres()
+            cs.append(c)
+            rs.append(r)
+            vs.append(np.broadcast_to(ob.velocity, c.shape))
+            owner.append(np.full(len(r), i, dtype=np.int64))
+        if not cs:
+            z = np.zeros((0, 3))
+            return SphereSet(z, np.zeros(0), z, np.zeros(0, dtype=np.int64))
+        return SphereSet(
+            np.ascontiguousarray(np.concatenate(cs)), np.ascontiguousarray(np.concatenate(rs)),
+            np.ascontiguousarray(np.concatenate(vs)), np.concatenate(owner),
+        )

@@ -1,0 +1,111 @@
+"""The tip's truncated velocity obstacle: the admissible tip velocity closest to the preferred one.
+
+For each obstacle sphere (inflated by the tip's radius and the margin), the velocities that bring
+the tip sphere into contact within the horizon ``t_s`` form a truncated collision cone (with
+relative velocity for moving spheres). The admissible velocity is picked from a fixed candidate set
+(the preferred velocity, then directions fanned around it at several speeds, then zero), ordered by
+distance to the preferred velocity: the first candidate outside every cone wins. The candidate set
+is fixed, so the choice is deterministic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_POLAR = np.radians([0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 75.0, 90.0, 110.0, 135.0, 160.0, 180.0])
+_AZIMUTH = np.radians(np.arange(0.0, 360.0, 30.0))
+SPEEDS = np.array([1.0, 0.6, 0.3])
+
+
+def _unit_directions() -> np.ndarray:
+    out = []
+    for a in _POLAR:
+        azs = [0.0] if a in (0.0, np.pi) else _AZIMUTH
+        for b in azs:
+            out.append([np.cos(a), np.sin(a) * np.cos(b), np.sin(a) * np.sin(b)])
+    return np.array(out)
+
+
+#: Candidate directions in the frame whose x axis is the preferred velocity, ``(k, 3)``.
+DIRECTIONS = _unit_directions()
+
+
+@njit(cache=True)
+def _segment_hits(p: np.ndarray, disp: np.ndarray, c: np.ndarray, rad: float) -> bool:
+    """Whether the segment ``p → p + disp`` comes closer than ``rad`` to ``c``."""
+    d = c - p
+    den = np.sum(disp * disp)
+    t = 0.0
+    if den > 0.0:
+        t = min(1.0, max(0.0, np.sum(d * disp) / den))
+    e = d - t * disp
+    return np.sum(e * e) < rad * rad
+
+
+@njit(cache=True)
+def choose_velocities(tip: np.ndarray, v_pref: np.ndarray, directions: np.ndarray,
+                      speeds: np.ndarray, centers: np.ndarray, velocities: np.ndarray,
+                      radii: np.ndarray, inflate: float, horizon: float,
+                      count: int) -> np.ndarray:
+    """The ``count`` admissible candidate velocities closest to ``v_pref`` [m/s], ``(k, 3)``.
+
+    The first row is the truncated-VO choice; the others are fall-backs for the planner when the
+    arm cannot follow the first (``k <= count``; no rows when nothing but standing still is
+    admissible).
+
+    Args:
+        tip: Tip position ``(3,)`` [m]. v_pref: Preferred velocity ``(3,)`` [m/s].
+        directions: Unit candidate directions in the preferred-velocity frame ``(k, 3)``.
+        speeds: Speed factors of ``|v_pref|`` ``(s,)``.
+        centers, velocities, radii: Obstacle spheres now ``(m, 3)``, ``(m, 3)`` [m/s], ``(m,)``.
+        inflate: Tip radius plus margin [m]. horizon: Time horizon ``t_s`` [s].
+
+    Returns:
+        The chosen velocities, best first.
+    """
+    speed = np.sqrt(np.sum(v_pref * v_pref))
+    if speed == 0.0:
+        return np.zeros((0, 3))
+    e1 = v_pref / speed
+    ref = np.array([0.0, 0.0, 1.0]) if abs(e1[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e2 = np.cross(e1, ref)
+    e2 /= np.sqrt(np.sum(e2 * e2))
+    e3 = np.cross(e1, e2)
+    k = directions.shape[0]
+    ns = speeds.shape[0]
+    cand = np.empty((k * ns, 3))
+    cost = np.empty(k * ns)
+    for s in range(ns):
+        for i in range(k):
+            d = directions[i]
+            v = speed * speeds[s] * (d[0] * e1 + d[1] * e2 + d[2] * e3)
+            cand[s * k + i] = v
+            cost[s * k + i] = np.sum((v - v_pref) ** 2)
+    order = np.argsort(cost, kind="mergesort")
+    # only spheres the tip can reach within the horizon matter
+    reach = speed * horizon + inflate
+    near = np.empty(centers.shape[0], dtype=np.int64)
+    m = 0
+    for i in range(centers.shape[0]):
+        lim = reach + radii[i] + np.sqrt(np.sum(velocities[i] ** 2)) * horizon
+        if np.sum((centers[i] - tip) ** 2) <= lim * lim:
+            near[m] = i
+            m += 1
+    out = np.empty((count, 3))
+    found = 0
+    for idx in order:
+        v = cand[idx]
+        ok = True
+        for jj in range(m):
+            i = near[jj]
+            rel = (v - velocities[i]) * horizon
+            if _segment_hits(tip, rel, centers[i], radii[i] + inflate):
+                ok = False
+                break
+        if ok:
+            out[found] = v
+            found += 1
+            if found == count:
+                break
+    return out[:found]

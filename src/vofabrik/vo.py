@@ -1,0 +1,332 @@
+"""The VO-FABRIK IK phase (the paper's Algorithm 1), compiled.
+
+FABRIK iterations in which each forward pass places the joints base to tip, and each joint takes
+the admissible angle closest to the one FABRIK wants. A joint's admissible set is its range for
+the step (limits ∩ rate bound) minus the forbidden intervals of its child link against every
+obstacle sphere in reach and every sphere covering an already placed, non-adjacent link
+(:mod:`vofabrik.geometry.intervals`), and the angle is chosen inside the connected free piece that
+holds the joint's angle at the start of the step, so the link does not sweep through an obstacle
+on its way. A pass in which every joint found its piece ends in a configuration that is inside the
+range and clear by construction (for the sphere covers); the caller still checks it and the
+motion to it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from vofabrik.fabrik import best_angle, joint_pull, node_lengths
+from vofabrik.geometry.intervals import free_piece, point_interval, segment_interval
+from vofabrik.robot.kinematics import compose, compose_joint, rotation
+
+#: Angular padding of every forbidden interval [rad].
+PAD = 1e-9
+
+
+@njit(cache=True)
+def _place_covers(F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: np.ndarray,
+                  out: np.ndarray) -> None:
+    fr = F[f]
+    for i in range(cover_start[f], cover_start[f + 1]):
+        x = cover_local[i]
+        for r in range(3):
+            out[i, r] = fr[r, 0] * x[0] + fr[r, 1] * x[1] + fr[r, 2] * x[2] + fr[r, 3]
+
+
+@njit(cache=True)
+def _joint_intervals(T: np.ndarray, axis_local: np.ndarray, f: int, item_start: np.ndarray,
+                     item_kind: np.ndarray, item_vec: np.ndarray, item_len: np.ndarray,
+                     item_rho: np.ndarray, extent: float, obs_c: np.ndarray, obs_r: np.ndarray,
+                     cover_start: np.ndarray, cover_world: np.ndarray, cover_r: np.ndarray,
+                     inflate: float, phis: np.ndarray, deltas: np.ndarray) -> int:
+    """Forbidden intervals of frame ``f``'s link rotating about joint frame ``T``; returns count."""
+    p = T[:3, 3]
+    R = T[:3, :3]
+    a = R @ axis_local
+    m = 0
+    last_placed = cover_start[f - 1]  # covers of frames 0 .. f-2 (non-adjacent, placed)
+    for it in range(item_start[f], item_start[f + 1]):
+        v = R @ item_vec[it]
+        rho = item_rho[it] + inflate
+        seg = item_kind[it] == 1
+        x = p + v
+        for i in range(obs_c.shape[0]):
+            c = obs_c[i]
+            dx, dy, dz = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+            lim = extent + obs_r[i] + inflate
+            if dx * dx + dy * dy + dz * dz > lim * lim:
+                continue
+            if seg:
+                ph, dl = segment_interval(p, a, v, item_len[it], rho, c, obs_r[i])
+            else:
+                ph, dl = point_interval(p, a, x, rho, c, obs_r[i])
+            if dl >= 0.0:
+                phis[m] = ph
+                deltas[m] = dl
+                m += 1
+        for i in range(last_placed):
+            c = cover_world[i]
+            dx, dy, dz = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+            lim = extent + cover_r[i] + inflate
+            if dx * dx + dy * dy + dz * dz > lim * lim:
+                continue
+            if seg:
+                ph, dl = segment_interval(p, a, v, item_len[it], rho, c, cover_r[i])
+            else:
+                ph, dl = point_interval(p, a, x, rho, c, cover_r[i])
+            if dl >= 0.0:
+                phis[m] = ph
+                deltas[m] = dl
+                m += 1
+    return m
+
+
+@njit(cache=True)
+def _lookahead_intervals(T: np.ndarray, axis_local: np.ndarray, F_child: np.ndarray,
+                         F_grand: np.ndarray, g: int, cover_start: np.ndarray,
+                         cover_local: np.ndarray, cover_r: np.ndarray, obs_c: np.ndarray,
+                         obs_r: np.ndarray, inflate: float, reach: float, phis: np.ndarray,
+                         deltas: np.ndarray, m: int) -> int:
+    """Add the intervals of the grandchild link (frame ``g``), held at its current angle.
+
+    The spheres covering frame ``g`` ride rigidly on joint ``j``'s child as they do now. This is
+    a soft constraint (the next joint could still turn them clear): the caller drops it when
+    it leaves no free angle.
+    """
+    p = T[:3, 3]
+    R = T[:3, :3]
+    a = R @ axis_local
+    Rc = F_child[:3, :3]
+    for i in range(cover_start[g], cover_start[g + 1]):
+        xl = cover_local[i]
+        xw = F_grand[:3, :3] @ xl + F_grand[:3, 3]  # now, in the base frame
+        loc = Rc.T @ (xw - F_child[:3, 3])  # in the child's frame
+        x = p + R @ loc  # at joint angle 0
+        rho = cover_r[i] + inflate
+        for k in range(obs_c.shape[0]):
+            c = obs_c[k]
+            dx, dy, dz = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+            lim = reach + obs_r[k] + rho
+            if dx * dx + dy * dy + dz * dz > lim * lim:
+                continue
+            ph, dl = point_interval(p, a, x, rho, c, obs_r[k])
+            if dl >= 0.0:
+                phis[m] = ph
+                deltas[m] = dl
+                m += 1
+    return m
+
+
+@njit(cache=True)
+def vo_forward_pass(origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight,
+                    item_start, item_kind, item_vec, item_len, item_rho, extent,
+                    obs_c, obs_r, cover_start, cover_local, cover_r, cover_world, inflate,
+                    phis, deltas) -> tuple[int, int]:
+    """One VO-FABRIK forward pass.
+
+    Like :func:`vofabrik.fabrik.forward_pass`, with each joint's angle restricted to the free
+    piece of ``[lo[j], hi[j]]`` that holds ``q_ref[j]``. When ``q_ref[j]`` is itself forbidden
+    (the links before it moved), the nearest free piece is used instead (a *jump*: the end
+    configuration is clear, the motion to it must be checked).
+
+    Returns:
+        ``(blocked, jumps)``: joints with no free angle at all, and joints that jumped.
+    """
+    n = axes.shape[0]
+    T = np.empty((4, 4))
+    blocked = 0
+    jumps = 0
+    _place_covers(F, 0, cover_start, cover_local, cover_world)
+    for j in range(n):
+        compose(F[j], origins[j], T)
+        sa = 0.0
+        sb = 0.0
+        last = min(j + window, n)
+        for k in range(j + 1, last + 1):
+            wk = 1.0 + (tip_weight if k == n else 0.0)
+            al, be = joint_pull(T, axes[j], F[j + 1], p[k], b[k])
+            sa += wk * al
+            sb += wk * be
+        if last < n and tip_weight > 0.0:
+            al, be = joint_pull(T, axes[j], F[j + 1], p[n], b[n])
+            sa += tip_weight * al
+            sb += tip_weight * be
+        want = q[j]
+        if sa * sa + sb * sb > 1e-30:
+            want = np.arctan2(sb, sa)
+        count = _joint_intervals(T, axes[j], j + 1, item_start, item_kind, item_vec, item_len,
+                                 item_rho, extent[j], obs_c, obs_r, cover_start, cover_world,
+                                 cover_r, inflate, phis, deltas)
+        ok = False
+        if j + 2 <= n:
+            more = _lookahead_intervals(T, axes[j], F[j + 1], F[j + 2], j + 2, cover_start,
+                                        cover_local, cover_r, obs_c, obs_r, inflate,
+                                        extent[j] + extent[j + 1], phis, deltas, count)
+            if more > count:
+                plo, phi, ok = free_piece(lo[j], hi[j], q_ref[j], phis, deltas, more, PAD)
+        if not ok:
+            plo, phi, ok = free_piece(lo[j], hi[j], q_ref[j], phis, deltas, count, PAD)
+        if plo > phi:
+            blocked += 1
+            q[j] = best_angle(want, lo[j], hi[j], q_ref[j])
+        else:
+            if not ok:
+                jumps += 1
+            q[j] = best_angle(want, plo, phi, q_ref[j])
+        p[j] = T[:3, 3]
+        R = rotation(axes[j], q[j])
+        for r in range(3):
+            for c in range(3):
+                F[j + 1, r, c] = T[r, 0] * R[0, c] + T[r, 1] * R[1, c] + T[r, 2] * R[2, c]
+            F[j + 1, r, 3] = T[r, 3]
+        F[j + 1, 3, :3] = 0.0
+        F[j + 1, 3, 3] = 1.0
+        _place_covers(F, j + 1, cover_start, cover_local, cover_world)
+    compose(F[n], origins[n], F[n + 1])
+    p[n] = F[n + 1, :3, 3]
+    return blocked, jumps
+
+
+@njit(cache=True)
+def backward_pass_deflect(p: np.ndarray, target: np.ndarray, lengths: np.ndarray,
+                          link_r: np.ndarray, obs_c: np.ndarray, obs_r: np.ndarray,
+                          inflate: float, b: np.ndarray) -> None:
+    """FABRIK backward pass whose links are pushed off the obstacle spheres.
+
+    As the classic pass (``b[n] = target``, then each node towards its old place), but when the
+    link from ``b[i + 1]`` to ``b[i]`` (radius ``link_r[i]``) would cut an inflated sphere, ``b[i]``
+    swings about ``b[i + 1]`` away from the sphere's centre. The pass owns no guarantee (the
+    forward pass does); it only shapes the chain so the forward pass finds clear angles.
+    """
+    n = lengths.shape[0]
+    b[n] = target
+    for i in range(n - 1, -1, -1):
+        d = p[i] - b[i + 1]
+        r = np.sqrt(np.sum(d * d))
+        L = lengths[i]
+        if r > 1e-300:
+            b[i] = b[i + 1] + d * (L / r)
+        else:
+            b[i] = p[i]
+        if L <= 0.0:
+            continue
+        for _ in range(2):
+            moved = False
+            for k in range(obs_c.shape[0]):
+                c = obs_c[k]
+                R = link_r[i] + obs_r[k] + inflate
+                e = c - b[i + 1]
+                lim = L + R
+                if np.sum(e * e) > lim * lim:
+                    continue
+                seg = b[i] - b[i + 1]
+                t = min(1.0, max(0.0, np.sum(e * seg) / (L * L)))
+                cp = b[i + 1] + t * seg
+                off = cp - c
+                dist = np.sqrt(np.sum(off * off))
+                if dist >= R or t < 1e-3 or dist < 1e-12:
+                    continue
+                b[i] += off * ((R - dist) / (dist * t))
+                seg = b[i] - b[i + 1]
+                b[i] = b[i + 1] + seg * (L / np.sqrt(np.sum(seg * seg)))
+                moved = True
+            if not moved:
+                break
+
+
+@njit(cache=True)
+def bend_bias(p: np.ndarray, b: np.ndarray, target: np.ndarray, bias: np.ndarray,
+              strength: float) -> None:
+    """Break the symmetry of a straight chain asked to shorten along its own line.
+
+    When every node lies on the line from the base to the tip and the target does too, FABRIK's
+    passes keep the chain straight and it cannot shorten. This nudges each interior node of the
+    backward pass sideways along ``bias`` by ``strength`` times its link length (a deterministic
+    bend), which the forward pass then turns into joint angles.
+    """
+    n = p.shape[0] - 1
+    line = p[n] - p[0]
+    ll = np.sqrt(np.sum(line * line))
+    if ll < 1e-12:
+        return
+    u = line / ll
+    worst = 0.0
+    for k in range(n + 1):
+        d = p[k] - p[0]
+        off = d - np.sum(d * u) * u
+        worst = max(worst, np.sqrt(np.sum(off * off)))
+    dt = target - p[0]
+    off_t = dt - np.sum(dt * u) * u
+    if worst > 1e-6 * ll or np.sqrt(np.sum(off_t * off_t)) > 1e-3 * ll:
+        return
+    side = bias - np.sum(bias * u) * u
+    sl = np.sqrt(np.sum(side * side))
+    if sl < 1e-12:
+        return
+    side /= sl
+    for k in range(1, n):
+        # a hump: largest in the middle of the chain
+        s = np.sin(np.pi * k / n)
+        b[k] += side * (strength * ll * s / n)
+
+
+@njit(cache=True)
+def vo_solve(origins, axes, lo, hi, q_ref, target, tol, max_iter, window, tip_weight,
+             item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
+             cover_start, cover_local, cover_r, inflate, bias, link_r):
+    """VO-FABRIK IK from ``q_ref`` towards tip ``target`` within ``[lo, hi]``.
+
+    Returns:
+        ``(q, iterations, residual, found)``: the best safe configuration found (``q_ref`` when
+        none, with ``found`` False), the iterations run and the tip's distance to ``target`` [m].
+    """
+    n = axes.shape[0]
+    q = q_ref.copy()
+    lengths = node_lengths(origins, axes)
+    F = np.empty((n + 2, 4, 4))
+    F[0] = np.eye(4)
+    p = np.empty((n + 1, 3))
+    b = np.empty((n + 1, 3))
+    for j in range(n):
+        compose_joint(F[j], origins[j], axes[j], q[j], F[j + 1])
+        p[j] = F[j + 1, :3, 3]
+    compose(F[n], origins[n], F[n + 1])
+    p[n] = F[n + 1, :3, 3]
+    best_q = q_ref.copy()
+    best = np.inf
+    found = False
+    cover_world = np.empty((cover_local.shape[0], 3))
+    nitems = 1
+    for f in range(item_start.shape[0] - 1):
+        per_frame = item_start[f + 1] - item_start[f] + cover_start[f + 1] - cover_start[f]
+        nitems = max(nitems, per_frame)
+    cap = 2 * nitems * (obs_c.shape[0] + cover_local.shape[0]) + 1
+    phis = np.empty(cap)
+    deltas = np.empty(cap)
+    it = 0
+    since = 0
+    while it < max_iter:
+        it += 1
+        backward_pass_deflect(p, target, lengths, link_r, obs_c, obs_r, inflate, b)
+        if it <= 2:
+            bend_bias(p, b, target, bias, 0.2)
+        blocked, _ = vo_forward_pass(origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight,
+                                 item_start, item_kind, item_vec, item_len, item_rho, extent,
+                                 obs_c, obs_r, cover_start, cover_local, cover_r, cover_world,
+                                 inflate, phis, deltas)
+        r = np.sqrt(np.sum((p[n] - target) ** 2))
+        if blocked == 0:
+            if r < best - tol * 1e-2:
+                since = 0
+            else:
+                since += 1
+            if r < best:
+                best = r
+                best_q[:] = q
+                found = True
+            if best <= tol or since >= 10:
+                break
+    if not found:
+        best = np.sqrt(np.sum((p[n] - target) ** 2))
+    return best_q, it, best, found
