@@ -9,12 +9,37 @@ from vofabrik.errors import (
     UrdfError,
     VofabrikError,
 )
+from vofabrik.planner import plan
 from vofabrik.robot import Capsules, Robot
+from vofabrik.scene import Box, Capsule, Mesh, PointCloud, Scene, SceneFileError, Sphere, load_scene
 from vofabrik.solver import IKResult, IKStatus, solve_ik
+from vofabrik.trajectory import GoalStatus, StepStatus, Trajectory, TrajectoryFileError
+
+
+def check(scene: Scene, trajectory: Trajectory, **kwargs):  # type: ignore[no-untyped-def]
+    """The independent FCL check (:func:`vofabrik.fcl_check.check`; needs ``vofabrik[check]``)."""
+    from vofabrik.fcl_check import check as _check
+
+    return _check(scene, trajectory, **kwargs)
+
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Box",
+    "Capsule",
+    "GoalStatus",
+    "Mesh",
+    "PointCloud",
+    "Scene",
+    "SceneFileError",
+    "Sphere",
+    "StepStatus",
+    "Trajectory",
+    "TrajectoryFileError",
+    "check",
+    "load_scene",
+    "plan",
     "Capsules",
     "IKResult",
     "IKStatus",

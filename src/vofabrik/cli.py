@@ -4,7 +4,7 @@ Exit codes (stable, for scripts):
 
 * ``0``: success (every IK converged; every goal reached; the check passed).
 * ``1``: the command ran, but the outcome is negative: an IK did not converge, a goal was not
-  reached, or the check found a violation.
+  reached (``plan``, ``experiment``), or the check found a violation (``check``).
 * ``2``: bad input or usage: a malformed file, an unknown name, a bad value. The message names
   the field and the value, on one line on stderr.
 """
@@ -84,6 +84,51 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return EXIT_OK if ok else EXIT_FAILED
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from vofabrik.planner import plan
+    from vofabrik.scene.file import load_scene
+
+    scene = load_scene(args.scene)
+    traj = plan(scene)
+    traj.to_json(args.output)
+    for i, g in enumerate(traj.goals):
+        print(f"goal {i} {list(g.position)}: {g.status.value} after {g.steps} steps, "
+              f"tip {g.distance * 1e3:.1f} mm away")
+    times = [s.compute_time for s in traj.steps]
+    if times:
+        print(f"{len(times)} steps, median {1e3 * float(np.median(times)):.3f} ms per step; "
+              f"wrote {args.output}" + (" (partial: interrupted)" if traj.partial else ""))
+    return EXIT_OK if traj.all_reached and not traj.partial else EXIT_FAILED
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from vofabrik.fcl_check import check
+    from vofabrik.scene.file import load_scene
+    from vofabrik.trajectory import Trajectory
+
+    scene = load_scene(args.scene)
+    traj = Trajectory.from_json(args.trajectory)
+    report = check(scene, traj)
+    print(report.summary())
+    return EXIT_OK if report.ok else EXIT_FAILED
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from vofabrik import experiment
+
+    out = Path(args.output) if args.output else None
+    runs = experiment.run(out, independent_check=not args.no_check,
+                          progress=lambda m: print(m, file=sys.stderr, flush=True))
+    text = experiment.table(runs)
+    print(text)
+    if out is not None:
+        (out / "table1.md").write_text(text + "\n", encoding="utf-8")
+    ok = all(r.figures.success and r.check_ok is not False for r in runs)
+    return EXIT_OK if ok else EXIT_FAILED
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vofabrik", description=__doc__.split("\n")[0])
     p.add_argument("--version", action="version", version=_version())
@@ -95,6 +140,19 @@ def build_parser() -> argparse.ArgumentParser:
     ik.set_defaults(func=_cmd_ik)
     demo = sub.add_parser("demo", help="IK for the built-in Float Arm to a few targets")
     demo.set_defaults(func=_cmd_demo)
+    pl = sub.add_parser("plan", help="plan a scene file; write the trajectory (JSON)")
+    pl.add_argument("scene", help="scene YAML file, or a built-in scene name (cavity-extended)")
+    pl.add_argument("-o", "--output", required=True, help="trajectory file to write")
+    pl.set_defaults(func=_cmd_plan)
+    ck = sub.add_parser("check", help="check a trajectory independently with FCL")
+    ck.add_argument("scene")
+    ck.add_argument("trajectory")
+    ck.set_defaults(func=_cmd_check)
+    ex = sub.add_parser("experiment", help="the paper's cavity experiment and its Table 1")
+    ex.add_argument("-o", "--output", default="out/experiment",
+                    help="folder for the trajectories and the table (default out/experiment)")
+    ex.add_argument("--no-check", action="store_true", help="skip the independent FCL check")
+    ex.set_defaults(func=_cmd_experiment)
     return p
 
 
@@ -111,6 +169,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except VofabrikError as exc:
         print(f"vofabrik: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("vofabrik: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

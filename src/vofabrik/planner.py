@@ -18,14 +18,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vofabrik import safety, tip_vo, vo
+from vofabrik import safety, seed, tip_vo, vo
 from vofabrik.errors import InvalidInputError
 from vofabrik.geometry.cover import segment_spheres
 from vofabrik.robot.collision_model import CollisionModel
-from vofabrik.scene.scene import Scene
-from vofabrik.solver import PULL_WINDOW, TIP_WEIGHT
+from vofabrik.scene.scene import Scene, validate_start
 from vofabrik.trajectory import GoalRecord, GoalStatus, StepRecord, StepStatus, Trajectory
 
+#: Nodes after each joint that pull on it in the forward pass, and the tip's extra weights tried
+#: in turn. Each is needed somewhere (measured on the Float Arm in free space): with weight 4 a
+#: coiled arm uncoils to full reach while with 0 it stalls at 1.3 m; with 0 a straight arm
+#: retracts along its own line at 2 cm a step, while with 4 (or 0.5) it does not move at all.
+PULL_WINDOW = 4
+TIP_WEIGHTS = (0.0, 4.0)
+#: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
+REST = 0.0
+#: Fraction of each joint's rate bound by which the last-resort seed unbends it.
+UNFOLD = 1.0
+#: Extra clearance the tip's VO keeps, as a fraction of the longest link [m/m].
+BERTH = 0.5
 #: Tip-step fractions tried in turn when a step fails its check.
 STEP_SCALES = (1.0, 0.5, 0.25)
 #: A goal is blocked after this many steps without 1 mm of progress.
@@ -34,6 +45,9 @@ STALL_STEPS = 25
 STEP_ITERATIONS = 30
 #: Largest point motion between checked sub-steps [m].
 RESOLUTION = 0.002
+#: The IK phase considers the spheres within this distance of the arm at the step's start [m]
+#: (a sphere farther away is still caught by the motion check, which prunes exactly).
+NEAR = 0.3
 #: Tip velocities tried per step (the truncated-VO choice first, then the next closest).
 CANDIDATES = 6
 #: Largest gap between the spheres that cover a moving sphere's sweep over a step [m].
@@ -49,7 +63,6 @@ class _Arrays:
     radii: np.ndarray
     velocities: np.ndarray
     moving: np.ndarray
-    bias: np.ndarray
 
 
 def _arrays(scene: Scene) -> _Arrays:
@@ -60,51 +73,24 @@ def _arrays(scene: Scene) -> _Arrays:
         radii=np.ascontiguousarray(s.radii),
         velocities=np.ascontiguousarray(s.velocities),
         moving=np.flatnonzero(s.moving),
-        bias=np.array([0.0, 0.0, 1.0]),
     )
 
 
-def _interval_spheres(arr: _Arrays, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
-    """Obstacle spheres for the joint intervals over ``[t0, t1]``: moving ones swept."""
-    static = np.ones(len(arr.radii), dtype=bool)
-    static[arr.moving] = False
-    cs = [arr.centers[static] + 0.0]
+def _interval_spheres(
+    arr: _Arrays, near: np.ndarray, t0: float, t1: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Obstacle spheres (of ``near``) for the joint intervals over ``[t0, t1]``: moving ones swept."""
+    moving = np.isin(near, arr.moving)
+    static = near[~moving]
+    cs = [arr.centers[static]]
     rs = [arr.radii[static]]
-    for i in arr.moving:
+    for i in near[moving]:
         a = arr.centers[i] + t0 * arr.velocities[i]
         b = arr.centers[i] + t1 * arr.velocities[i]
         c, r = segment_spheres(a, b, float(arr.radii[i]), SWEEP_SPACING)
         cs.append(c)
         rs.append(r)
     return np.ascontiguousarray(np.concatenate(cs)), np.ascontiguousarray(np.concatenate(rs))
-
-
-def start_clearance(scene: Scene) -> tuple[float, str]:
-    """Clearance of the scene's start configuration [m] and what it is measured to."""
-    robot = scene.robot
-    arr = _arrays(scene)
-    c = robot.capsules
-    d, kind, i, k = safety.clearance(
-        robot.origins, robot.axes, c.frame, c.a, c.b, c.radius, scene.start, arr.centers,
-        arr.radii, np.inf,
-    )
-    if kind < 0:
-        return float(d), "nothing"
-    link = robot.link_names[int(c.frame[i])]
-    if kind == 0:
-        return float(d), f"link {link!r} and obstacles[{int(scene.spheres.owner[k])}]"
-    return float(d), f"links {link!r} and {robot.link_names[int(c.frame[k])]!r}"
-
-
-def validate_start(scene: Scene) -> None:
-    """Raise :class:`InvalidInputError` (field ``start``) if the start is not clear by the margin."""
-    d, what = start_clearance(scene)
-    if d < scene.margin:
-        raise InvalidInputError(
-            "start", [round(float(v), 6) for v in scene.start],
-            f"in collision: clearance {d:.4f} m between {what} is below the margin "
-            f"{scene.margin} m",
-        )
 
 
 class _Run:
@@ -120,6 +106,8 @@ class _Run:
         vel = self.robot.velocity * self.ts * (1.0 - 1e-12)
         self.rate = np.where(np.isfinite(vel), vel, np.inf)
         self.need = scene.margin + resolution
+        # the tip keeps a wider berth than its own radius so the links behind it can follow
+        self.berth = BERTH * float(np.max(self.arr.cm.extent - self.arr.cm.link_radius))
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         return self.robot.forward_kinematics(q)[-1]
@@ -129,11 +117,47 @@ class _Run:
         hi = np.minimum(self.robot.upper, q + self.rate)
         return np.ascontiguousarray(lo), np.ascontiguousarray(hi)
 
-    def motion(self, q0: np.ndarray, q1: np.ndarray, t0: float) -> tuple[float, int]:
+    def near(self, q: np.ndarray, t: float, distance: float) -> np.ndarray:
+        """Indices of the spheres within ``distance`` of the arm at ``q`` over the step."""
         r, c, a = self.robot, self.robot.capsules, self.arr
+        return safety.near_spheres(
+            r.origins,
+            r.axes,
+            c.frame,
+            c.a,
+            c.b,
+            c.radius,
+            q,
+            a.centers,
+            a.radii,
+            a.velocities,
+            t,
+            self.ts,
+            distance,
+        )
+
+    def motion(self, q0: np.ndarray, q1: np.ndarray, t0: float) -> tuple[float, int]:
+        """Clearance along ``q0 → q1`` over the step from ``t0``; spheres out of reach skipped."""
+        r, c, a = self.robot, self.robot.capsules, self.arr
+        bound = safety.motion_bound(q0, q1, a.cm.reach)
+        idx = self.near(q0, t0, bound + self.need + self.res)
         d, n = safety.motion_clearance(
-            r.origins, r.axes, c.frame, c.a, c.b, c.radius, q0, q1, t0, t0 + self.ts,
-            a.centers, a.radii, a.velocities, a.cm.reach, self.res, np.inf,
+            r.origins,
+            r.axes,
+            c.frame,
+            c.a,
+            c.b,
+            c.radius,
+            q0,
+            q1,
+            t0,
+            t0 + self.ts,
+            a.centers[idx],
+            a.radii[idx],
+            a.velocities[idx],
+            a.cm.reach,
+            self.res,
+            np.inf,
         )
         return float(d), int(n)
 
@@ -144,50 +168,89 @@ class _Run:
         v_pref = gap / dist * speed if dist > 0 else np.zeros(3)
         a = self.arr
         return tip_vo.choose_velocities(
-            tip, v_pref, tip_vo.DIRECTIONS, tip_vo.SPEEDS, a.centers + t * a.velocities,
-            a.velocities, a.radii, a.cm.tip_radius + self.scene.margin, self.ts, CANDIDATES,
+            tip,
+            v_pref,
+            tip_vo.DIRECTIONS,
+            tip_vo.SPEEDS,
+            a.centers + t * a.velocities,
+            a.velocities,
+            a.radii,
+            a.cm.tip_radius + self.scene.margin + self.berth,
+            self.ts,
+            CANDIDATES,
         )
 
-    def ik(self, q: np.ndarray, target: np.ndarray, t: float):
+    def ik(self, q: np.ndarray, target: np.ndarray, t: float, near: np.ndarray,
+           unfold: bool = False, tip_weight: float = 0.0):
         lo, hi = self.range_for(q)
-        oc, orr = _interval_spheres(self.arr, t, t + self.ts)
+        oc, orr = _interval_spheres(self.arr, near, t, t + self.ts)
         r, cm = self.robot, self.arr.cm
+        q_init = q
+        if unfold:
+            q_init = seed.unfold_seed(q, lo, hi, UNFOLD)
+        elif seed.is_straight_retraction(r.forward_kinematics(q), target):
+            q_init = seed.straight_seed(r, q, lo, hi)
         return vo.vo_solve(
-            r.origins, r.axes, lo, hi, q, target, 1e-4, STEP_ITERATIONS, PULL_WINDOW,
-            TIP_WEIGHT, cm.item_start, cm.item_kind, cm.item_vec, cm.item_len, cm.item_rho,
-            cm.extent, oc, orr, cm.cover_start, cm.cover_local, cm.cover_r, self.inflate,
-            self.arr.bias, cm.link_radius,
+            r.origins,
+            r.axes,
+            lo,
+            hi,
+            q,
+            q_init,
+            target,
+            1e-4,
+            STEP_ITERATIONS,
+            PULL_WINDOW,
+            tip_weight,
+            REST,
+            cm.item_start,
+            cm.item_kind,
+            cm.item_vec,
+            cm.item_len,
+            cm.item_rho,
+            cm.extent,
+            oc,
+            orr,
+            cm.cover_start,
+            cm.cover_local,
+            cm.cover_r,
+            self.inflate,
+            cm.link_radius,
         )
 
     def step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """One planning step from ``q`` at time ``t``: (new q, status, figures) or None."""
         tip = self.tip(q)
         dist = float(np.linalg.norm(goal - tip))
+        near = self.near(q, t, NEAR)
         iters = 0
-        for n_try, v in enumerate(self.velocities(tip, goal, t)):
-            for scale in STEP_SCALES:
-                target = tip + v * self.ts * scale
-                q_new, it, _, found = self.ik(q, target, t)
-                iters += int(it)
-                if not found:
-                    continue
-                new_tip = self.tip(q_new)
-                resid = float(np.linalg.norm(new_tip - target))
-                step_len = float(np.linalg.norm(v)) * self.ts * scale
-                if np.linalg.norm(goal - new_tip) >= dist and resid > 0.5 * step_len:
-                    continue  # neither progress nor the step the tip's VO asked for
-                clear, sub = self.motion(q, q_new, t)
-                if clear >= self.need:
-                    full = n_try == 0 and scale == STEP_SCALES[0]
-                    status = StepStatus.MOVED if full else StepStatus.SHORTENED
-                    return q_new, status, iters, resid, clear, sub
+        tries = [(v, scale, w) for v in self.velocities(tip, goal, t) for scale in STEP_SCALES
+                 for w in TIP_WEIGHTS]
+        for n_try, (v, scale, w) in enumerate(tries):
+            target = tip + v * self.ts * scale
+            q_new, it, _, found = self.ik(q, target, t, near, tip_weight=w)
+            iters += int(it)
+            if not found:
+                continue
+            new_tip = self.tip(q_new)
+            resid = float(np.linalg.norm(new_tip - target))
+            step_len = float(np.linalg.norm(v)) * self.ts * scale
+            progress = dist - float(np.linalg.norm(goal - new_tip))
+            if progress < 0.1 * step_len and resid > 0.5 * step_len:
+                continue  # neither progress nor the step the tip's VO asked for
+            clear, sub = self.motion(q, q_new, t)
+            if clear >= self.need:
+                full = n_try < len(TIP_WEIGHTS)
+                status = StepStatus.MOVED if full else StepStatus.SHORTENED
+                return q_new, status, iters, resid, clear, sub
         clear, sub = self.motion(q, q, t)
         if clear >= self.need:
             return q.copy(), StepStatus.HELD, iters, 0.0, clear, sub
         # holding is unsafe (a moving obstacle comes): any safe move will do
         for v in self.velocities(tip, tip + 1e-9, t):
             for scale in STEP_SCALES:
-                q_new, it, _, found = self.ik(q, tip + v * self.ts * scale, t)
+                q_new, it, _, found = self.ik(q, tip + v * self.ts * scale, t, near, False,
+                                              TIP_WEIGHTS[0])
                 iters += int(it)
                 if found:
                     clear, sub = self.motion(q, q_new, t)
@@ -244,8 +307,14 @@ def plan(
     try:
         for gi, goal in enumerate(scene.goals):
             if ended:
-                goals.append(GoalRecord(tuple(goal.tolist()), GoalStatus.SKIPPED, 0,
-                                        float(np.linalg.norm(run.tip(q) - goal))))
+                goals.append(
+                    GoalRecord(
+                        tuple(goal.tolist()),
+                        GoalStatus.SKIPPED,
+                        0,
+                        float(np.linalg.norm(run.tip(q) - goal)),
+                    )
+                )
                 continue
             status, n_steps = None, 0
             if goal_problem(scene, goal, run):
@@ -274,8 +343,9 @@ def plan(
                     break
                 q_new, st, iters, resid, clear, sub = out
                 t = t + scene.time_step
-                rec = StepRecord(t, gi, st, elapsed, iters, resid, clear,
-                                 float(np.max(np.abs(q_new - q))), sub)
+                rec = StepRecord(
+                    t, gi, st, elapsed, iters, resid, clear, float(np.max(np.abs(q_new - q))), sub
+                )
                 q = q_new
                 positions.append(q.copy())
                 times.append(t)
@@ -284,8 +354,11 @@ def plan(
                 since += 1
                 if on_step is not None:
                     on_step(rec)
-            goals.append(GoalRecord(tuple(goal.tolist()), status, n_steps,
-                                    float(np.linalg.norm(run.tip(q) - goal))))
+            goals.append(
+                GoalRecord(
+                    tuple(goal.tolist()), status, n_steps, float(np.linalg.norm(run.tip(q) - goal))
+                )
+            )
     except KeyboardInterrupt:
         partial = True
     meta = {
@@ -297,5 +370,12 @@ def plan(
         "max_speed": scene.max_speed,
         "resolution": resolution,
     }
-    return Trajectory(scene.robot.joint_names, np.array(positions), np.array(times),
-                      tuple(goals), tuple(steps), partial, meta)
+    return Trajectory(
+        scene.robot.joint_names,
+        np.array(positions),
+        np.array(times),
+        tuple(goals),
+        tuple(steps),
+        partial,
+        meta,
+    )

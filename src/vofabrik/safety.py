@@ -52,8 +52,14 @@ def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, obs_c, obs_r, li
 
 
 @njit(cache=True)
-def motion_substeps(q0: np.ndarray, q1: np.ndarray, reach: np.ndarray, obs_speed: float,
-                    duration: float, resolution: float) -> int:
+def motion_substeps(
+    q0: np.ndarray,
+    q1: np.ndarray,
+    reach: np.ndarray,
+    obs_speed: float,
+    duration: float,
+    resolution: float,
+) -> int:
     """Sub-steps for the straight joint motion ``q0 → q1`` so no point moves > ``resolution``.
 
     A point of the arm moves at most ``Σ |Δq_j| reach_j`` over the motion, obstacles at most
@@ -66,8 +72,24 @@ def motion_substeps(q0: np.ndarray, q1: np.ndarray, reach: np.ndarray, obs_speed
 
 
 @njit(cache=True)
-def motion_clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q0, q1, t0, t1,
-                     obs_c, obs_r, obs_v, reach, resolution, limit):
+def motion_clearance(
+    origins,
+    axes,
+    cap_frame,
+    cap_a,
+    cap_b,
+    cap_r,
+    q0,
+    q1,
+    t0,
+    t1,
+    obs_c,
+    obs_r,
+    obs_v,
+    reach,
+    resolution,
+    limit,
+):
     """Smallest clearance over the sub-steps of ``q0 → q1`` while time runs ``t0 → t1`` [s].
 
     Obstacles move with ``obs_v`` ``(m, 3)`` [m/s] from ``obs_c`` (their centres at time 0).
@@ -91,3 +113,46 @@ def motion_clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q0, q1, t0, 
         d = clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, c, obs_r, best)[0]
         best = min(best, d)
     return best, steps
+
+
+@njit(cache=True)
+def near_spheres(
+    origins, axes, cap_frame, cap_a, cap_b, cap_r, q, obs_c, obs_r, obs_v, t, duration, distance
+):
+    """Indices of the spheres that come within ``distance`` of the arm at ``q`` during a step.
+
+    A sphere (at ``obs_c + t·obs_v``, moving for ``duration`` [s]) is kept when its surface comes
+    within ``distance`` [m] of some capsule's surface, allowing for its own motion.
+    """
+    F = frames(origins, axes, q)
+    a = transform_points(F, cap_frame, cap_a)
+    b = transform_points(F, cap_frame, cap_b)
+    m = cap_r.shape[0]
+    keep = np.empty(obs_c.shape[0], dtype=np.int64)
+    count = 0
+    mids = 0.5 * (a + b)
+    halves = np.empty(m)
+    for i in range(m):
+        halves[i] = 0.5 * np.sqrt(np.sum((b[i] - a[i]) ** 2))
+    for k in range(obs_c.shape[0]):
+        c = obs_c[k] + t * obs_v[k]
+        slack = distance + obs_r[k] + np.sqrt(np.sum(obs_v[k] ** 2)) * duration
+        for i in range(m):
+            lim = halves[i] + cap_r[i] + slack
+            dc = c - mids[i]
+            if np.sum(dc * dc) > lim * lim:
+                continue
+            if point_segment(c, a[i], b[i]) - cap_r[i] <= slack:
+                keep[count] = k
+                count += 1
+                break
+    return keep[:count]
+
+
+@njit(cache=True)
+def motion_bound(q0: np.ndarray, q1: np.ndarray, reach: np.ndarray) -> float:
+    """Bound on how far any point of the arm moves along ``q0 → q1`` [m]."""
+    disp = 0.0
+    for j in range(q0.shape[0]):
+        disp += abs(q1[j] - q0[j]) * reach[j]
+    return disp

@@ -44,10 +44,18 @@ def _segment_hits(p: np.ndarray, disp: np.ndarray, c: np.ndarray, rad: float) ->
 
 
 @njit(cache=True)
-def choose_velocities(tip: np.ndarray, v_pref: np.ndarray, directions: np.ndarray,
-                      speeds: np.ndarray, centers: np.ndarray, velocities: np.ndarray,
-                      radii: np.ndarray, inflate: float, horizon: float,
-                      count: int) -> np.ndarray:
+def choose_velocities(
+    tip: np.ndarray,
+    v_pref: np.ndarray,
+    directions: np.ndarray,
+    speeds: np.ndarray,
+    centers: np.ndarray,
+    velocities: np.ndarray,
+    radii: np.ndarray,
+    inflate: float,
+    horizon: float,
+    count: int,
+) -> np.ndarray:
     """The ``count`` admissible candidate velocities closest to ``v_pref`` [m/s], ``(k, 3)``.
 
     The first row is the truncated-VO choice; the others are fall-backs for the planner when the

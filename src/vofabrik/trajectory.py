@@ -166,11 +166,13 @@ class Trajectory:
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
         except OSError as exc:
-            raise TrajectoryFileError("file", str(path), f"cannot read: {exc.strerror}",
-                                      str(path)) from None
+            raise TrajectoryFileError(
+                "file", str(path), f"cannot read: {exc.strerror}", str(path)
+            ) from None
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise TrajectoryFileError("file", str(path), f"not valid JSON: {exc}",
-                                      str(path)) from None
+            raise TrajectoryFileError(
+                "file", str(path), f"not valid JSON: {exc}", str(path)
+            ) from None
         return cls.from_dict(data, str(path))
 
 
@@ -195,8 +197,9 @@ def _from_dict(data: Any) -> Trajectory:
     if version is None:
         raise TrajectoryFileError("format_version", None, "missing; not a trajectory file")
     if version != FORMAT_VERSION:
-        raise TrajectoryFileError("format_version", version,
-                                  f"this vofabrik reads version {FORMAT_VERSION}")
+        raise TrajectoryFileError(
+            "format_version", version, f"this vofabrik reads version {FORMAT_VERSION}"
+        )
     names = data.get("joint_names")
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         raise TrajectoryFileError("joint_names", names, "expected a list of strings")
@@ -212,14 +215,14 @@ def _from_dict(data: Any) -> Trajectory:
         if isinstance(t, dict):  # ROS style {"sec": .., "nanosec": ..}
             t = float(t.get("sec", 0)) + 1e-9 * float(t.get("nanosec", 0))
         if not isinstance(q, list) or len(q) != len(names):
-            raise TrajectoryFileError(f"points[{i}].positions", q,
-                                      f"expected {len(names)} numbers")
+            raise TrajectoryFileError(f"points[{i}].positions", q, f"expected {len(names)} numbers")
         try:
             qa = np.array(q, dtype=np.float64)
             ta = float(t)  # type: ignore[arg-type]
         except (TypeError, ValueError):
-            raise TrajectoryFileError(f"points[{i}]", pt, "positions and time must be numbers")\
-                from None
+            raise TrajectoryFileError(
+                f"points[{i}]", pt, "positions and time must be numbers"
+            ) from None
         if not np.all(np.isfinite(qa)) or not math.isfinite(ta):
             raise TrajectoryFileError(f"points[{i}]", pt, "must be finite")
         pos.append(qa)
@@ -227,9 +230,14 @@ def _from_dict(data: Any) -> Trajectory:
     goals = []
     for i, g in enumerate(data.get("goals", [])):
         try:
-            goals.append(GoalRecord(tuple(float(v) for v in g["position"]),  # type: ignore[arg-type]
-                                    GoalStatus(g["status"]), int(g["steps"]),
-                                    float(g["distance"] if g["distance"] is not None else "nan")))
+            goals.append(
+                GoalRecord(
+                    tuple(float(v) for v in g["position"]),  # type: ignore[arg-type]
+                    GoalStatus(g["status"]),
+                    int(g["steps"]),
+                    float(g["distance"] if g["distance"] is not None else "nan"),
+                )
+            )
         except (KeyError, TypeError, ValueError) as exc:
             raise TrajectoryFileError(f"goals[{i}]", g, f"malformed ({exc})") from None
     steps = []
@@ -240,5 +248,12 @@ def _from_dict(data: Any) -> Trajectory:
             steps.append(StepRecord(**vals))
         except (KeyError, TypeError, ValueError) as exc:
             raise TrajectoryFileError(f"steps[{i}]", s, f"malformed ({exc})") from None
-    return Trajectory(tuple(names), np.array(pos), np.array(times), tuple(goals), tuple(steps),
-                      bool(data.get("partial", False)), dict(data.get("meta", {})))
+    return Trajectory(
+        tuple(names),
+        np.array(pos),
+        np.array(times),
+        tuple(goals),
+        tuple(steps),
+        bool(data.get("partial", False)),
+        dict(data.get("meta", {})),
+    )

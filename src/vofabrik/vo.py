@@ -25,8 +25,9 @@ PAD = 1e-9
 
 
 @njit(cache=True)
-def _place_covers(F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: np.ndarray,
-                  out: np.ndarray) -> None:
+def _place_covers(
+    F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: np.ndarray, out: np.ndarray
+) -> None:
     fr = F[f]
     for i in range(cover_start[f], cover_start[f + 1]):
         x = cover_local[i]
@@ -35,11 +36,25 @@ def _place_covers(F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: n
 
 
 @njit(cache=True)
-def _joint_intervals(T: np.ndarray, axis_local: np.ndarray, f: int, item_start: np.ndarray,
-                     item_kind: np.ndarray, item_vec: np.ndarray, item_len: np.ndarray,
-                     item_rho: np.ndarray, extent: float, obs_c: np.ndarray, obs_r: np.ndarray,
-                     cover_start: np.ndarray, cover_world: np.ndarray, cover_r: np.ndarray,
-                     inflate: float, phis: np.ndarray, deltas: np.ndarray) -> int:
+def _joint_intervals(
+    T: np.ndarray,
+    axis_local: np.ndarray,
+    f: int,
+    item_start: np.ndarray,
+    item_kind: np.ndarray,
+    item_vec: np.ndarray,
+    item_len: np.ndarray,
+    item_rho: np.ndarray,
+    extent: float,
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    cover_start: np.ndarray,
+    cover_world: np.ndarray,
+    cover_r: np.ndarray,
+    inflate: float,
+    phis: np.ndarray,
+    deltas: np.ndarray,
+) -> int:
     """Forbidden intervals of frame ``f``'s link rotating about joint frame ``T``; returns count."""
     p = T[:3, 3]
     R = T[:3, :3]
@@ -83,11 +98,23 @@ def _joint_intervals(T: np.ndarray, axis_local: np.ndarray, f: int, item_start: 
 
 
 @njit(cache=True)
-def _lookahead_intervals(T: np.ndarray, axis_local: np.ndarray, F_child: np.ndarray,
-                         F_grand: np.ndarray, g: int, cover_start: np.ndarray,
-                         cover_local: np.ndarray, cover_r: np.ndarray, obs_c: np.ndarray,
-                         obs_r: np.ndarray, inflate: float, reach: float, phis: np.ndarray,
-                         deltas: np.ndarray, m: int) -> int:
+def _lookahead_intervals(
+    T: np.ndarray,
+    axis_local: np.ndarray,
+    F_child: np.ndarray,
+    F_grand: np.ndarray,
+    g: int,
+    cover_start: np.ndarray,
+    cover_local: np.ndarray,
+    cover_r: np.ndarray,
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    inflate: float,
+    reach: float,
+    phis: np.ndarray,
+    deltas: np.ndarray,
+    m: int,
+) -> int:
     """Add the intervals of the grandchild link (frame ``g``), held at its current angle.
 
     The spheres covering frame ``g`` ride rigidly on joint ``j``'s child as they do now. This is
@@ -119,14 +146,41 @@ def _lookahead_intervals(T: np.ndarray, axis_local: np.ndarray, F_child: np.ndar
 
 
 @njit(cache=True)
-def vo_forward_pass(origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight,
-                    item_start, item_kind, item_vec, item_len, item_rho, extent,
-                    obs_c, obs_r, cover_start, cover_local, cover_r, cover_world, inflate,
-                    phis, deltas) -> tuple[int, int]:
+def vo_forward_pass(
+    origins,
+    axes,
+    lo,
+    hi,
+    q_ref,
+    q,
+    b,
+    F,
+    p,
+    window,
+    tip_weight,
+    rest,
+    item_start,
+    item_kind,
+    item_vec,
+    item_len,
+    item_rho,
+    extent,
+    obs_c,
+    obs_r,
+    cover_start,
+    cover_local,
+    cover_r,
+    cover_world,
+    inflate,
+    phis,
+    deltas,
+) -> tuple[int, int]:
     """One VO-FABRIK forward pass.
 
     Like :func:`vofabrik.fabrik.forward_pass`, with each joint's angle restricted to the free
-    piece of ``[lo[j], hi[j]]`` that holds ``q_ref[j]``. When ``q_ref[j]`` is itself forbidden
+    piece of ``[lo[j], hi[j]]`` that holds ``q_ref[j]``, and a pull of relative weight ``rest``
+    towards angle 0 (the straight chain), which keeps joints off their limits where the chain
+    does not need them (FABRIK's passes otherwise pile bends up on a few joints). When ``q_ref[j]`` is itself forbidden
     (the links before it moved), the nearest free piece is used instead (a *jump*: the end
     configuration is clear, the motion to it must be checked).
 
@@ -153,16 +207,47 @@ def vo_forward_pass(origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight
             sa += tip_weight * al
             sb += tip_weight * be
         want = q[j]
-        if sa * sa + sb * sb > 1e-30:
-            want = np.arctan2(sb, sa)
-        count = _joint_intervals(T, axes[j], j + 1, item_start, item_kind, item_vec, item_len,
-                                 item_rho, extent[j], obs_c, obs_r, cover_start, cover_world,
-                                 cover_r, inflate, phis, deltas)
+        amp = np.sqrt(sa * sa + sb * sb)
+        if amp > 1e-15:
+            want = np.arctan2(sb, sa + rest * amp)
+        count = _joint_intervals(
+            T,
+            axes[j],
+            j + 1,
+            item_start,
+            item_kind,
+            item_vec,
+            item_len,
+            item_rho,
+            extent[j],
+            obs_c,
+            obs_r,
+            cover_start,
+            cover_world,
+            cover_r,
+            inflate,
+            phis,
+            deltas,
+        )
         ok = False
         if j + 2 <= n:
-            more = _lookahead_intervals(T, axes[j], F[j + 1], F[j + 2], j + 2, cover_start,
-                                        cover_local, cover_r, obs_c, obs_r, inflate,
-                                        extent[j] + extent[j + 1], phis, deltas, count)
+            more = _lookahead_intervals(
+                T,
+                axes[j],
+                F[j + 1],
+                F[j + 2],
+                j + 2,
+                cover_start,
+                cover_local,
+                cover_r,
+                obs_c,
+                obs_r,
+                inflate,
+                extent[j] + extent[j + 1],
+                phis,
+                deltas,
+                count,
+            )
             if more > count:
                 plo, phi, ok = free_piece(lo[j], hi[j], q_ref[j], phis, deltas, more, PAD)
         if not ok:
@@ -189,9 +274,16 @@ def vo_forward_pass(origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight
 
 
 @njit(cache=True)
-def backward_pass_deflect(p: np.ndarray, target: np.ndarray, lengths: np.ndarray,
-                          link_r: np.ndarray, obs_c: np.ndarray, obs_r: np.ndarray,
-                          inflate: float, b: np.ndarray) -> None:
+def backward_pass_deflect(
+    p: np.ndarray,
+    target: np.ndarray,
+    lengths: np.ndarray,
+    link_r: np.ndarray,
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    inflate: float,
+    b: np.ndarray,
+) -> None:
     """FABRIK backward pass whose links are pushed off the obstacle spheres.
 
     As the classic pass (``b[n] = target``, then each node towards its old place), but when the
@@ -236,53 +328,45 @@ def backward_pass_deflect(p: np.ndarray, target: np.ndarray, lengths: np.ndarray
 
 
 @njit(cache=True)
-def bend_bias(p: np.ndarray, b: np.ndarray, target: np.ndarray, bias: np.ndarray,
-              strength: float) -> None:
-    """Break the symmetry of a straight chain asked to shorten along its own line.
+def vo_solve(
+    origins,
+    axes,
+    lo,
+    hi,
+    q_ref,
+    q_init,
+    target,
+    tol,
+    max_iter,
+    window,
+    tip_weight,
+    rest,
+    item_start,
+    item_kind,
+    item_vec,
+    item_len,
+    item_rho,
+    extent,
+    obs_c,
+    obs_r,
+    cover_start,
+    cover_local,
+    cover_r,
+    inflate,
+    link_r,
+):
+    """VO-FABRIK IK towards tip ``target`` within ``[lo, hi]``.
 
-    When every node lies on the line from the base to the tip and the target does too, FABRIK's
-    passes keep the chain straight and it cannot shorten. This nudges each interior node of the
-    backward pass sideways along ``bias`` by ``strength`` times its link length (a deterministic
-    bend), which the forward pass then turns into joint angles.
-    """
-    n = p.shape[0] - 1
-    line = p[n] - p[0]
-    ll = np.sqrt(np.sum(line * line))
-    if ll < 1e-12:
-        return
-    u = line / ll
-    worst = 0.0
-    for k in range(n + 1):
-        d = p[k] - p[0]
-        off = d - np.sum(d * u) * u
-        worst = max(worst, np.sqrt(np.sum(off * off)))
-    dt = target - p[0]
-    off_t = dt - np.sum(dt * u) * u
-    if worst > 1e-6 * ll or np.sqrt(np.sum(off_t * off_t)) > 1e-3 * ll:
-        return
-    side = bias - np.sum(bias * u) * u
-    sl = np.sqrt(np.sum(side * side))
-    if sl < 1e-12:
-        return
-    side /= sl
-    for k in range(1, n):
-        # a hump: largest in the middle of the chain
-        s = np.sin(np.pi * k / n)
-        b[k] += side * (strength * ll * s / n)
-
-
-@njit(cache=True)
-def vo_solve(origins, axes, lo, hi, q_ref, target, tol, max_iter, window, tip_weight,
-             item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
-             cover_start, cover_local, cover_r, inflate, bias, link_r):
-    """VO-FABRIK IK from ``q_ref`` towards tip ``target`` within ``[lo, hi]``.
+    ``q_ref`` is the configuration at the start of the step (its angles pick each joint's free
+    piece); the iterations start from ``q_init`` (usually ``q_ref``; a bent seed breaks the
+    symmetry of a straight chain, see :func:`vofabrik.seed.straight_seed`).
 
     Returns:
         ``(q, iterations, residual, found)``: the best safe configuration found (``q_ref`` when
         none, with ``found`` False), the iterations run and the tip's distance to ``target`` [m].
     """
     n = axes.shape[0]
-    q = q_ref.copy()
+    q = q_init.copy()
     lengths = node_lengths(origins, axes)
     F = np.empty((n + 2, 4, 4))
     F[0] = np.eye(4)
@@ -309,12 +393,35 @@ def vo_solve(origins, axes, lo, hi, q_ref, target, tol, max_iter, window, tip_we
     while it < max_iter:
         it += 1
         backward_pass_deflect(p, target, lengths, link_r, obs_c, obs_r, inflate, b)
-        if it <= 2:
-            bend_bias(p, b, target, bias, 0.2)
-        blocked, _ = vo_forward_pass(origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight,
-                                 item_start, item_kind, item_vec, item_len, item_rho, extent,
-                                 obs_c, obs_r, cover_start, cover_local, cover_r, cover_world,
-                                 inflate, phis, deltas)
+        blocked, _ = vo_forward_pass(
+            origins,
+            axes,
+            lo,
+            hi,
+            q_ref,
+            q,
+            b,
+            F,
+            p,
+            window,
+            tip_weight,
+            rest,
+            item_start,
+            item_kind,
+            item_vec,
+            item_len,
+            item_rho,
+            extent,
+            obs_c,
+            obs_r,
+            cover_start,
+            cover_local,
+            cover_r,
+            cover_world,
+            inflate,
+            phis,
+            deltas,
+        )
         r = np.sqrt(np.sum((p[n] - target) ** 2))
         if blocked == 0:
             if r < best - tol * 1e-2:

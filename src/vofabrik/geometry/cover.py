@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def segment_spheres(a: np.ndarray, b: np.ndarray, radius: float,
-                    spacing: float) -> tuple[np.ndarray, np.ndarray]:
+def segment_spheres(
+    a: np.ndarray, b: np.ndarray, radius: float, spacing: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Spheres covering the capsule ``a``-``b`` of ``radius``: centres ``(k, 3)``, radii ``(k,)``.
 
     Centres are spread evenly along the segment, at most ``spacing`` apart; each radius is
@@ -24,8 +25,9 @@ def segment_spheres(a: np.ndarray, b: np.ndarray, radius: float,
     return centres, np.full(k + 1, np.hypot(radius, gap / 2.0))
 
 
-def box_spheres(centre: np.ndarray, size: np.ndarray, rotation: np.ndarray,
-                cell: float) -> tuple[np.ndarray, np.ndarray]:
+def box_spheres(
+    centre: np.ndarray, size: np.ndarray, rotation: np.ndarray, cell: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Spheres covering a box: one per cell of a grid of at most ``cell`` [m] a side.
 
     Args:
@@ -45,8 +47,7 @@ def box_spheres(centre: np.ndarray, size: np.ndarray, rotation: np.ndarray,
     return centres, np.full(len(centres), radius)
 
 
-def voxel_spheres(points: np.ndarray, radius: float,
-                  voxel: float) -> tuple[np.ndarray, np.ndarray]:
+def voxel_spheres(points: np.ndarray, radius: float, voxel: float) -> tuple[np.ndarray, np.ndarray]:
     """Spheres covering balls of ``radius`` about each point, downsampled to a voxel grid.
 
     Points in the same voxel of side ``voxel`` [m] merge into one sphere at their voxel's centre
@@ -66,8 +67,10 @@ def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
     """Rotation ``(3, 3)`` from roll, pitch, yaw [rad] (URDF convention: ``Rz(y) Ry(p) Rx(r)``)."""
     r, p, y = (float(v) for v in rpy)
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )

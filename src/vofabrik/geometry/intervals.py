@@ -55,8 +55,9 @@ def _interval(alpha: float, beta: float, t: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def point_interval(p: np.ndarray, a: np.ndarray, x: np.ndarray, rho: float, c: np.ndarray,
-                   r: float) -> tuple[float, float]:
+def point_interval(
+    p: np.ndarray, a: np.ndarray, x: np.ndarray, rho: float, c: np.ndarray, r: float
+) -> tuple[float, float]:
     """Forbidden angles of a link sphere at ``x`` (angle 0, radius ``rho``) against ``(c, r)``.
 
     Args:
@@ -76,8 +77,9 @@ def point_interval(p: np.ndarray, a: np.ndarray, x: np.ndarray, rho: float, c: n
 
 
 @njit(cache=True)
-def segment_interval(p: np.ndarray, a: np.ndarray, u: np.ndarray, length: float, rho: float,
-                     c: np.ndarray, r: float) -> tuple[float, float]:
+def segment_interval(
+    p: np.ndarray, a: np.ndarray, u: np.ndarray, length: float, rho: float, c: np.ndarray, r: float
+) -> tuple[float, float]:
     """Forbidden angles of a capsule from the pivot against a sphere ``(c, r)``.
 
     Args:
@@ -103,8 +105,9 @@ def segment_interval(p: np.ndarray, a: np.ndarray, u: np.ndarray, length: float,
 
 
 @njit(cache=True)
-def free_piece(lo: float, hi: float, ref: float, phis: np.ndarray, deltas: np.ndarray,
-               count: int, pad: float) -> tuple[float, float, bool]:
+def free_piece(
+    lo: float, hi: float, ref: float, phis: np.ndarray, deltas: np.ndarray, count: int, pad: float
+) -> tuple[float, float, bool]:
     """The connected piece of ``[lo, hi]`` minus forbidden intervals that holds ``ref``.
 
     Args:

@@ -80,8 +80,12 @@ class CollisionModel:
         lengths = np.linalg.norm(robot.origins[1:, :3, 3], axis=1)
         far = 0.0
         if len(caps):
-            far = float(np.max(np.maximum(np.linalg.norm(caps.a, axis=1),
-                                          np.linalg.norm(caps.b, axis=1)) + caps.radius))
+            far = float(
+                np.max(
+                    np.maximum(np.linalg.norm(caps.a, axis=1), np.linalg.norm(caps.b, axis=1))
+                    + caps.radius
+                )
+            )
         reach = np.array([lengths[j:].sum() + far for j in range(n)])
         extent = np.zeros(n)
         link_radius = np.zeros(n)

@@ -63,6 +63,9 @@ class Robot:
         velocity: Joint speed limits [rad/s], shape ``(n,)``; ``+inf`` where the URDF gives none.
         capsules: Collision geometry of the links.
         homes: Named configurations, e.g. ``"extended"`` and ``"wrapped"`` for the built-ins.
+        link_frames: Every link on the chain (fixed ones included) and the frame index it rides
+            on (see :mod:`vofabrik.robot.kinematics`).
+        urdf: The URDF text the chain was read from (used by the independent check).
     """
 
     name: str
@@ -75,12 +78,15 @@ class Robot:
     velocity: np.ndarray
     capsules: Capsules
     homes: Mapping[str, np.ndarray] = field(default_factory=dict)
+    link_frames: Mapping[str, int] = field(default_factory=dict)
+    urdf: str = field(default="", repr=False)
 
     def __post_init__(self) -> None:
         for name in ("origins", "axes", "lower", "upper", "velocity"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         homes = {k: _frozen(v) for k, v in self.homes.items()}
         object.__setattr__(self, "homes", MappingProxyType(homes))
+        object.__setattr__(self, "link_frames", MappingProxyType(dict(self.link_frames)))
 
     # ---- construction -------------------------------------------------------------------------
 

@@ -275,7 +275,10 @@ def parse_chain(
     frame_idx, ca, cb, cr = [], [], [], []
     acc = np.eye(4)  # current link frame relative to the last moving frame
 
+    link_frames: dict[str, int] = {}
+
     def add_geometry(link_name: str) -> None:
+        link_frames[link_name] = len(origins)
         for a, b, r in _link_capsules(
             link_by_name[link_name], capsule_ext.get(link_name, []), base_dir, src
         ):
@@ -329,6 +332,8 @@ def parse_chain(
         "upper": np.array(upper),
         "velocity": np.array(velocity),
         "capsules": capsules,
+        "link_frames": link_frames,
+        "urdf": text,
     }
 
 

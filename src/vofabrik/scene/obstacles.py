@@ -131,8 +131,13 @@ class Mesh(Obstacle):
         object.__setattr__(self, "faces", faces)
 
     @classmethod
-    def from_file(cls, path: str | Path, voxel: float = DEFAULT_CELL,
-                  scale: float = 1.0, offset: object = (0.0, 0.0, 0.0)) -> Mesh:
+    def from_file(
+        cls,
+        path: str | Path,
+        voxel: float = DEFAULT_CELL,
+        scale: float = 1.0,
+        offset: object = (0.0, 0.0, 0.0),
+    ) -> Mesh:
         """Load a mesh file that trimesh reads (STL, OBJ, PLY, ...)."""
         import trimesh
 

@@ -8,6 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
+from vofabrik import safety
 from vofabrik.errors import InvalidInputError
 from vofabrik.robot.model import Robot
 from vofabrik.scene.obstacles import Obstacle
@@ -42,8 +43,9 @@ class SphereSet:
 def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
     v = float(value)
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise InvalidInputError(name, value, "must be finite and " + (">= 0" if allow_zero
-                                                                          else "> 0"))
+        raise InvalidInputError(
+            name, value, "must be finite and " + (">= 0" if allow_zero else "> 0")
+        )
     return v
 
 
@@ -111,6 +113,45 @@ class Scene:
             z = np.zeros((0, 3))
             return SphereSet(z, np.zeros(0), z, np.zeros(0, dtype=np.int64))
         return SphereSet(
-            np.ascontiguousarray(np.concatenate(cs)), np.ascontiguousarray(np.concatenate(rs)),
-            np.ascontiguousarray(np.concatenate(vs)), np.concatenate(owner),
+            np.ascontiguousarray(np.concatenate(cs)),
+            np.ascontiguousarray(np.concatenate(rs)),
+            np.ascontiguousarray(np.concatenate(vs)),
+            np.concatenate(owner),
+        )
+
+
+def start_clearance(scene: Scene) -> tuple[float, str]:
+    """Clearance of the scene's start configuration [m] and what it is measured to."""
+    robot = scene.robot
+    s = scene.spheres
+    c = robot.capsules
+    d, kind, i, k = safety.clearance(
+        robot.origins,
+        robot.axes,
+        c.frame,
+        c.a,
+        c.b,
+        c.radius,
+        scene.start,
+        s.centers,
+        s.radii,
+        np.inf,
+    )
+    if kind < 0:
+        return float(d), "nothing"
+    link = robot.link_names[int(c.frame[i])]
+    if kind == 0:
+        return float(d), f"link {link!r} and obstacles[{int(scene.spheres.owner[k])}]"
+    return float(d), f"links {link!r} and {robot.link_names[int(c.frame[k])]!r}"
+
+
+def validate_start(scene: Scene) -> None:
+    """Raise :class:`InvalidInputError` (field ``start``) if the start is not clear by the margin."""
+    d, what = start_clearance(scene)
+    if d < scene.margin:
+        raise InvalidInputError(
+            "start",
+            [round(float(v), 6) for v in scene.start],
+            f"in collision: clearance {d:.4f} m between {what} is below the margin "
+            f"{scene.margin} m",
         )

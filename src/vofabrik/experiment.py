@@ -1,0 +1,85 @@
+"""The paper's experiment: the Float Arm into the cavity, from both homes, and Table 1."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from vofabrik.metrics import RunFigures, figures
+from vofabrik.planner import plan
+from vofabrik.scene.builtin import cavity
+from vofabrik.trajectory import Trajectory
+
+#: The paper's Table 1 (VO-FABRIK columns; BioIK failed from the wrapped home).
+PAPER = {
+    "wrapped": {"disp": "0.01 ± 0.13", "time": "0.015 ± 0.007", "success": "yes"},
+    "extended": {"disp": "0.007 ± 0.052", "time": "0.015 ± 0.007", "success": "yes"},
+}
+PAPER_BIOIK = {
+    "wrapped": {"disp": "N/A", "time": "N/A", "success": "no"},
+    "extended": {"disp": "0.004 ± 0.025", "time": "1.93 ± 0.40", "success": "yes"},
+}
+
+
+@dataclass(frozen=True)
+class ExperimentRun:
+    home: str
+    trajectory: Trajectory
+    figures: RunFigures
+    check_ok: bool | None
+    check_summary: str
+
+
+def run(out_dir: Path | None = None, *, independent_check: bool = True,
+        progress: Callable[[str], None] | None = None) -> list[ExperimentRun]:
+    """Plan the cavity experiment from ``wrapped`` and ``extended``; check each with FCL."""
+    runs = []
+    for home in ("wrapped", "extended"):
+        scene = cavity(home)
+        if progress:
+            progress(f"planning from the {home} home ...")
+        traj = plan(scene)
+        if out_dir is not None:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            traj.to_json(out_dir / f"cavity-{home}.json")
+        ok: bool | None = None
+        summary = "not run"
+        if independent_check:
+            from vofabrik.fcl_check import check
+
+            if progress:
+                progress(f"checking the {home} run with FCL ...")
+            report = check(scene, traj)
+            ok, summary = report.ok, report.summary()
+        runs.append(ExperimentRun(home, traj, figures(traj), ok, summary))
+    return runs
+
+
+def table(runs: list[ExperimentRun]) -> str:
+    """The paper's Table 1 beside ours, as Markdown."""
+    by = {r.home: r for r in runs}
+    head = ["", "paper VO-FABRIK", "paper BioIK", "vofabrik"]
+    rows = []
+    for home in ("wrapped", "extended"):
+        r = by[home]
+        f = r.figures
+        rows += [
+            [f"**{home}**", "", "", ""],
+            ["joint disp. per step [rad], signed mean ± std", PAPER[home]["disp"],
+             PAPER_BIOIK[home]["disp"], f"{f.disp_mean:.4f} ± {f.disp_std:.4f}"],
+            ["joint disp. per step [rad], mean absolute", "", "", f"{f.disp_abs_mean:.4f}"],
+            ["time per step [s], mean ± std", PAPER[home]["time"], PAPER_BIOIK[home]["time"],
+             f"{f.time_mean:.5f} ± {f.time_std:.5f}"],
+            ["time per step [s], median (p95)", "", "",
+             f"{f.time_median:.5f} ({f.time_p95:.5f})"],
+            ["success (goals reached)", PAPER[home]["success"], PAPER_BIOIK[home]["success"],
+             f"{'yes' if f.success else 'no'} ({f.goals_reached}/{f.goals})"],
+            ["steps (held still)", "", "", f"{f.steps} ({f.held})"],
+            ["min clearance [m] (margin 0.01)", "", "", f"{f.min_clearance:.4f}"],
+            ["independent FCL check", "", "",
+             {True: "pass", False: "FAIL", None: "not run"}[r.check_ok]],
+        ]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(out)

@@ -1,0 +1,384 @@
+"""The independent check of a trajectory, with FCL (through ``coal``) and Pinocchio.
+
+Nothing here is shared with the solver: link poses come from Pinocchio's forward kinematics of
+the robot's URDF, link shapes are the URDF's own collision shapes (cylinders stay cylinders, not
+our capsules), obstacles keep their own shapes (boxes stay boxes; a point cloud is its points),
+and every distance is FCL's. The motion between two points is sampled at sub-steps spaced so that
+no point of the arm moves more than ``resolution`` between samples, by a bound computed here.
+
+Install with ``pip install "vofabrik[check]"``.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vofabrik.errors import VofabrikError
+from vofabrik.scene.obstacles import Box, Capsule, Mesh, Obstacle, PointCloud, Sphere
+from vofabrik.scene.scene import Scene
+from vofabrik.trajectory import GoalStatus, Trajectory
+
+
+class ViolationKind(enum.Enum):
+    LIMIT = "limit"
+    VELOCITY = "velocity"
+    COLLISION = "collision"
+    SELF_COLLISION = "self_collision"
+    TIMING = "timing"
+    START = "start"
+    GOAL = "goal"
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One failed check: what, where (point index; a fraction for sub-steps) and the detail."""
+
+    kind: ViolationKind
+    at: float
+    detail: str
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Result of :func:`check`.
+
+    Attributes:
+        ok: True when every check holds (no violation, every goal reached).
+        points: Trajectory points checked.
+        samples: Configurations checked, sub-steps included.
+        distance_queries: FCL distance calls made.
+        min_obstacle_clearance: Smallest FCL distance from the arm to an obstacle [m] (``inf``
+            when none came within the broad-phase reach).
+        min_self_clearance: Smallest FCL distance between non-adjacent links [m].
+        margin: The scene's margin [m]; a clearance below it is a violation.
+        goals_reached: Per goal, whether the tip came within the tolerance (measured here).
+        violations: The failed checks (the first 50 of each kind).
+    """
+
+    ok: bool
+    points: int
+    samples: int
+    distance_queries: int
+    min_obstacle_clearance: float
+    min_self_clearance: float
+    margin: float
+    goals_reached: tuple[bool, ...]
+    violations: tuple[Violation, ...] = field(default=())
+
+    def summary(self) -> str:
+        verdict = "PASS" if self.ok else "FAIL"
+        lines = [
+            f"{verdict}: {self.points} points, {self.samples} configurations checked "
+            f"({self.distance_queries} FCL distance queries)",
+            f"  min clearance to obstacles {self.min_obstacle_clearance:.4f} m, to itself "
+            f"{self.min_self_clearance:.4f} m (margin {self.margin} m)",
+            f"  goals reached: {sum(self.goals_reached)}/{len(self.goals_reached)}",
+        ]
+        lines += [f"  {v.kind.value} at point {v.at:g}: {v.detail}" for v in self.violations[:20]]
+        return "\n".join(lines)
+
+
+def _import():
+    try:
+        import coal
+        import pinocchio as pin
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise VofabrikError(
+            f"the independent check needs coal and pinocchio ({exc}); "
+            'install them with pip install "vofabrik[check]"'
+        ) from None
+    return coal, pin
+
+
+class _Obstacles:
+    """Obstacles as FCL shapes, with bounding spheres for a broad phase."""
+
+    def __init__(self, coal, obstacles: tuple[Obstacle, ...]):
+        self.coal = coal
+        self.shapes: list = []  # (geometry, transform at t=0, velocity, owner)
+        self.centres: list[np.ndarray] = []
+        self.radii: list[float] = []
+        for i, ob in enumerate(obstacles):
+            for geom, R, p, bound in self._shapes(ob):
+                self.shapes.append((geom, R, p, np.asarray(ob.velocity, float), i))
+                self.centres.append(p)
+                self.radii.append(bound)
+        self.c = np.array(self.centres).reshape(-1, 3)
+        self.r = np.array(self.radii)
+        self.v = np.array([s[3] for s in self.shapes]).reshape(-1, 3)
+
+    def _shapes(self, ob: Obstacle):
+        coal = self.coal
+        eye = np.eye(3)
+        if isinstance(ob, Sphere):
+            yield coal.Sphere(float(ob.radius)), eye, np.array(ob.center), float(ob.radius)
+        elif isinstance(ob, Box):
+            sx, sy, sz = (float(v) for v in ob.size)
+            yield coal.Box(sx, sy, sz), ob.rotation, np.array(ob.center), \
+                0.5 * float(np.linalg.norm(ob.size))
+        elif isinstance(ob, Capsule):
+            d = ob.b - ob.a
+            length = float(np.linalg.norm(d))
+            yield coal.Capsule(float(ob.radius), length), _z_to(d), (ob.a + ob.b) / 2.0, \
+                length / 2.0 + float(ob.radius)
+        elif isinstance(ob, PointCloud):
+            for p in ob.points:
+                yield coal.Sphere(max(float(ob.radius), 1e-9)), eye, np.array(p), \
+                    float(ob.radius)
+        elif isinstance(ob, Mesh):
+            m = coal.BVHModelOBBRSS()
+            m.beginModel(len(ob.faces), len(ob.vertices))
+            for v in ob.vertices:
+                m.addVertex(np.asarray(v, dtype=np.float64))
+            for f in ob.faces:
+                m.addTriangle(*(np.asarray(ob.vertices[k], dtype=np.float64) for k in f))
+            m.endModel()
+            lo, hi = ob.vertices.min(axis=0), ob.vertices.max(axis=0)
+            yield m, eye, np.zeros(3), float(np.linalg.norm(np.maximum(abs(lo), abs(hi))))
+        else:  # pragma: no cover
+            raise VofabrikError(f"the check does not know obstacle type {type(ob).__name__}")
+
+
+def _z_to(d: np.ndarray) -> np.ndarray:
+    """A rotation taking +z to the direction of ``d``."""
+    n = float(np.linalg.norm(d))
+    if n < 1e-15:
+        return np.eye(3)
+    u = d / n
+    z = np.array([0.0, 0.0, 1.0])
+    v = np.cross(z, u)
+    s, c = float(np.linalg.norm(v)), float(z @ u)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = v / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+class _Arm:
+    """The robot in Pinocchio, with its URDF collision geometry."""
+
+    def __init__(self, coal, pin, scene: Scene):
+        robot = scene.robot
+        if not robot.urdf:
+            raise VofabrikError("the robot carries no URDF text; build it with Robot.from_urdf")
+        self.pin = pin
+        self.coal = coal
+        self.model = pin.buildModelFromXML(robot.urdf)
+        self.data = self.model.createData()
+        self.geom = pin.buildGeomFromUrdfString(self.model, robot.urdf, pin.GeometryType.COLLISION)
+        self.gdata = pin.GeometryData(self.geom)
+        self.idx = []
+        for name in robot.joint_names:
+            jm = self.model.joints[self.model.getJointId(name)]
+            self.idx.append((jm.idx_q, jm.nq))
+        base = self.model.frames[self.model.getFrameId(robot.base_link)]
+        self.base_inv = None
+        self.frame_of: list[int] = []
+        self.objects: list[int] = []
+        for k, go in enumerate(self.geom.geometryObjects):
+            link = self.model.frames[go.parentFrame].name
+            if link in robot.link_frames:
+                self.objects.append(k)
+                self.frame_of.append(robot.link_frames[link])
+        self.base_frame_id = self.model.getFrameId(robot.base_link)
+        del base
+        self.joint_ids = [self.model.getJointId(n) for n in robot.joint_names]
+        self.tip_frame_id = self.model.getFrameId(robot.tip_link)
+
+    def set(self, q: np.ndarray) -> None:
+        pin = self.pin
+        qp = pin.neutral(self.model)
+        for (iq, nq), angle in zip(self.idx, q):
+            if nq == 2:
+                qp[iq : iq + 2] = [np.cos(angle), np.sin(angle)]
+            else:
+                qp[iq] = angle
+        pin.forwardKinematics(self.model, self.data, qp)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata)
+        self.base_inv = self.data.oMf[self.base_frame_id].inverse()
+
+    def placements(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        out = []
+        for k in self.objects:
+            M = self.base_inv * self.gdata.oMg[k]
+            out.append((np.array(M.rotation), np.array(M.translation)))
+        return out
+
+    def joint_points(self) -> np.ndarray:
+        pts = [np.array((self.base_inv * self.data.oMi[j]).translation) for j in self.joint_ids]
+        pts.append(np.array((self.base_inv * self.data.oMf[self.tip_frame_id]).translation))
+        return np.array(pts)
+
+    def bounds(self) -> np.ndarray:
+        """Bounding-sphere radius of each geometry object (about its placement origin)."""
+        out = []
+        for k in self.objects:
+            g = self.geom.geometryObjects[k].geometry
+            g.computeLocalAABB()
+            lo, hi = np.array(g.aabb_local.min_), np.array(g.aabb_local.max_)
+            out.append(float(np.linalg.norm(np.maximum(abs(lo), abs(hi)))))
+        return np.array(out)
+
+
+def check(scene: Scene, trajectory: Trajectory, *, resolution: float | None = None,
+          reach: float = 0.1) -> CheckReport:
+    """Check ``trajectory`` against ``scene`` independently of the solver.
+
+    Checks: the first point is the scene's start at time 0; times increase by the scene's time
+    step; every configuration is inside the joint limits exactly; each joint's change per step is
+    within its velocity limit times the step; at every point and at sub-steps of the straight
+    joint-space motion between points (moving obstacles at their position at that time), FCL's
+    distance from each link to each obstacle and between non-adjacent links is at least the
+    margin; the tip comes within the tolerance of each goal, in order.
+
+    Args:
+        scene: The scene the trajectory was planned in.
+        trajectory: The trajectory.
+        resolution: Largest motion of any point of the arm between sampled configurations [m];
+            default a quarter of the margin (1 mm when the margin is 0).
+        reach: Pairs whose bounding spheres are farther apart than ``margin + reach`` [m] are
+            clear by more than the margin and skipped.
+    """
+    coal, pin = _import()
+    robot = scene.robot
+    res = resolution if resolution is not None else (scene.margin / 4.0 or 0.001)
+    violations: list[Violation] = []
+
+    def add(kind: ViolationKind, at: float, detail: str) -> None:
+        if sum(v.kind is kind for v in violations) < 50:  # the first 50 of each kind
+            violations.append(Violation(kind, at, detail))
+
+    if tuple(trajectory.joint_names) != tuple(robot.joint_names):
+        raise VofabrikError(
+            f"trajectory joints {list(trajectory.joint_names)} differ from the scene's robot "
+            f"{list(robot.joint_names)}"
+        )
+    Q, T = trajectory.positions, trajectory.times
+    if not np.array_equal(Q[0], scene.start) or T[0] != 0.0:
+        add(ViolationKind.START, 0, "the first point is not the scene's start at time 0")
+    dt = np.diff(T)
+    if np.any(np.abs(dt - scene.time_step) > 1e-9):
+        k = int(np.argmax(np.abs(dt - scene.time_step)))
+        add(ViolationKind.TIMING, k + 1, f"time step {dt[k]} s, expected {scene.time_step} s")
+    for k, q in enumerate(Q):
+        bad = np.flatnonzero((q < robot.lower) | (q > robot.upper))
+        for j in bad[:3]:
+            add(ViolationKind.LIMIT, k, f"{robot.joint_names[j]} = {q[j]!r} outside "
+                f"[{robot.lower[j]!r}, {robot.upper[j]!r}]")
+    for k in range(1, len(Q)):
+        step = np.abs(Q[k] - Q[k - 1])
+        allowed = robot.velocity * (T[k] - T[k - 1]) * (1 + 1e-9)
+        for j in np.flatnonzero(step > allowed)[:3]:
+            add(ViolationKind.VELOCITY, k, f"{robot.joint_names[j]} moved {step[j]:.6f} rad "
+                f"in {T[k] - T[k - 1]} s, limit {robot.velocity[j]} rad/s")
+
+    arm = _Arm(coal, pin, scene)
+    obs = _Obstacles(coal, scene.obstacles)
+    bounds = arm.bounds()
+    frames = np.array(arm.frame_of)
+    pairs = [(i, k) for i in range(len(frames)) for k in range(i + 1, len(frames))
+             if abs(int(frames[i]) - int(frames[k])) >= 2]
+    req = coal.DistanceRequest()
+    state = {"queries": 0, "obs": np.inf, "self": np.inf, "samples": 0}
+
+    def sample(q: np.ndarray, t: float, at: float) -> None:
+        arm.set(q)
+        place = arm.placements()
+        state["samples"] += 1
+        centres = obs.c + t * obs.v
+        for gi, (R, p) in enumerate(place):
+            g = arm.geom.geometryObjects[arm.objects[gi]].geometry
+            if len(centres):
+                gap = np.linalg.norm(centres - p, axis=1) - obs.r - bounds[gi]
+                near = np.flatnonzero(gap < scene.margin + reach)
+            else:
+                near = []
+            for si in near:
+                shape, Ro, po, _, owner = obs.shapes[si]
+                d = coal.distance(g, coal.Transform3s(R, p), shape,
+                                  coal.Transform3s(Ro, po + t * obs.v[si]), req,
+                                  coal.DistanceResult())
+                state["queries"] += 1
+                state["obs"] = min(state["obs"], d)
+                if d < scene.margin:
+                    link = arm.model.frames[arm.geom.geometryObjects[arm.objects[gi]]
+                                            .parentFrame].name
+                    add(ViolationKind.COLLISION, at, f"{link} to obstacles[{owner}]: "
+                        f"{d:.5f} m < margin {scene.margin} m")
+        for i, k in pairs:
+            (Ri, pi), (Rk, pk) = place[i], place[k]
+            if np.linalg.norm(pi - pk) - bounds[i] - bounds[k] > scene.margin + reach:
+                continue
+            gi_ = arm.geom.geometryObjects[arm.objects[i]].geometry
+            gk_ = arm.geom.geometryObjects[arm.objects[k]].geometry
+            d = coal.distance(gi_, coal.Transform3s(Ri, pi), gk_, coal.Transform3s(Rk, pk), req,
+                              coal.DistanceResult())
+            state["queries"] += 1
+            state["self"] = min(state["self"], d)
+            if d < scene.margin:
+                add(ViolationKind.SELF_COLLISION, at, f"links {arm.objects[i]} and "
+                    f"{arm.objects[k]}: {d:.5f} m < margin {scene.margin} m")
+
+    def lever(q: np.ndarray) -> np.ndarray:
+        arm.set(q)
+        pts = arm.joint_points()
+        place = arm.placements()
+        ends = np.array([p for _, p in place]).reshape(-1, 3)
+        out = np.zeros(robot.n_joints)
+        for j in range(robot.n_joints):
+            down = np.flatnonzero(frames >= j + 1)
+            far = np.linalg.norm(pts[j + 1:] - pts[j], axis=1).max(initial=0.0)
+            if down.size:
+                far = max(far, float((np.linalg.norm(ends[down] - pts[j], axis=1)
+                                      + bounds[down]).max()))
+            out[j] = far
+        return out
+
+    speed = float(np.linalg.norm(obs.v, axis=1).max(initial=0.0))
+    tips = []
+    for k in range(len(Q)):
+        arm.set(Q[k])
+        tips.append(arm.joint_points()[-1])
+        sample(Q[k], T[k], k)
+        if k == len(Q) - 1:
+            break
+        lev = np.maximum(lever(Q[k]), lever(Q[k + 1]))
+        move = float(np.abs(Q[k + 1] - Q[k]) @ lev) + speed * (T[k + 1] - T[k])
+        n_sub = max(1, int(np.ceil(move / res)))
+        for s in range(1, n_sub):
+            u = s / n_sub
+            sample(Q[k] + u * (Q[k + 1] - Q[k]), T[k] + u * (T[k + 1] - T[k]), k + u)
+
+    reached = []
+    tips_a = np.array(tips)
+    cursor = 0
+    for gi, goal in enumerate(scene.goals):
+        d = np.linalg.norm(tips_a[cursor:] - goal, axis=1)
+        hit = np.flatnonzero(d <= scene.tolerance)
+        if hit.size:
+            cursor += int(hit[0])
+            reached.append(True)
+        else:
+            reached.append(False)
+            add(ViolationKind.GOAL, len(Q) - 1, f"goal {gi} {goal.tolist()} not reached "
+                f"(closest {d.min():.4f} m)")
+    claimed = [g.status is GoalStatus.REACHED for g in trajectory.goals]
+    for gi, (c, r) in enumerate(zip(claimed, reached)):
+        if c and not r:
+            add(ViolationKind.GOAL, len(Q) - 1, f"goal {gi} claimed reached but is not")
+    return CheckReport(
+        ok=not violations,
+        points=len(Q),
+        samples=state["samples"],
+        distance_queries=state["queries"],
+        min_obstacle_clearance=float(state["obs"]),
+        min_self_clearance=float(state["self"]),
+        margin=scene.margin,
+        goals_reached=tuple(reached),
+        violations=tuple(violations),
+    )

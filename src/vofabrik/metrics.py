@@ -1,0 +1,66 @@
+"""Per-run figures: the paper's Table 1 and more."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vofabrik.trajectory import GoalStatus, StepStatus, Trajectory
+
+
+@dataclass(frozen=True)
+class RunFigures:
+    """Figures of one planning run.
+
+    Attributes:
+        steps: Planning steps.
+        disp_mean, disp_std: Signed joint displacement per step over all joints and steps [rad].
+        disp_abs_mean: Mean absolute joint displacement per step [rad].
+        time_mean, time_std, time_median, time_p95: Compute time per step [s].
+        goals_reached, goals: Goals reached, and in all.
+        min_clearance: Smallest clearance over every step's checked motion [m].
+        held: Steps in which the arm held still.
+    """
+
+    steps: int
+    disp_mean: float
+    disp_std: float
+    disp_abs_mean: float
+    time_mean: float
+    time_std: float
+    time_median: float
+    time_p95: float
+    goals_reached: int
+    goals: int
+    min_clearance: float
+    held: int
+
+    @property
+    def success(self) -> bool:
+        return self.goals_reached == self.goals
+
+
+def figures(trajectory: Trajectory) -> RunFigures:
+    """Compute :class:`RunFigures` for a trajectory."""
+    dq = np.diff(trajectory.positions, axis=0)
+    times = np.array([s.compute_time for s in trajectory.steps])
+    clear = [s.clearance for s in trajectory.steps]
+
+    def stat(fn, arr):
+        return float(fn(arr)) if len(arr) else float("nan")
+
+    return RunFigures(
+        steps=len(trajectory.steps),
+        disp_mean=stat(np.mean, dq),
+        disp_std=stat(np.std, dq),
+        disp_abs_mean=stat(np.mean, np.abs(dq)),
+        time_mean=stat(np.mean, times),
+        time_std=stat(np.std, times),
+        time_median=stat(np.median, times),
+        time_p95=float(np.percentile(times, 95)) if len(times) else float("nan"),
+        goals_reached=sum(g.status is GoalStatus.REACHED for g in trajectory.goals),
+        goals=len(trajectory.goals),
+        min_clearance=min(clear) if clear else float("nan"),
+        held=sum(s.status is StepStatus.HELD for s in trajectory.steps),
+    )

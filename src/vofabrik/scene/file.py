@@ -1,0 +1,294 @@
+"""The scene file (YAML): parsing and validation, with errors that name the field."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from vofabrik import robots
+from vofabrik.errors import InvalidInputError, JointLimitError, UnknownNameError, VofabrikError
+from vofabrik.robot.model import Robot
+from vofabrik.scene.obstacles import (
+    DEFAULT_CELL,
+    Box,
+    Capsule,
+    Mesh,
+    Obstacle,
+    PointCloud,
+    Sphere,
+)
+from vofabrik.scene.scene import Scene, validate_start
+
+TOP_KEYS = {
+    "robot", "base_link", "tip_link", "start", "obstacles", "goals", "time_step", "max_speed",
+    "tolerance", "margin", "max_steps", "name",
+}
+SHAPE_KEYS = {
+    "sphere": {"type", "center", "radius", "velocity"},
+    "box": {"type", "center", "size", "rpy", "cell"},
+    "capsule": {"type", "a", "b", "radius", "cell"},
+    "points": {"type", "points", "file", "radius", "voxel"},
+    "mesh": {"type", "file", "scale", "offset", "voxel"},
+}
+
+
+class SceneFileError(InvalidInputError):
+    """A scene file that cannot be used; the message names the file and the field."""
+
+    def __init__(self, source: str, field: str, value: object, reason: str):
+        VofabrikError.__init__(self, f"{source}: {field}: {reason} (got {value!r})")
+        self.source = source
+        self.field = field
+        self.value = value
+        self.reason = reason
+
+
+class _Reader:
+    def __init__(self, source: str, base_dir: Path | None):
+        self.source = source
+        self.base_dir = base_dir
+
+    def fail(self, field: str, value: object, reason: str) -> SceneFileError:
+        return SceneFileError(self.source, field, value, reason)
+
+    def number(self, field: str, value: object, *, minimum: float | None = None,
+               strict: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(field, value, "expected a number")
+        v = float(value)
+        if not math.isfinite(v):
+            raise self.fail(field, value, "must be finite")
+        if minimum is not None and (v < minimum or (strict and v == minimum)):
+            raise self.fail(field, value, f"must be {'>' if strict else '>='} {minimum}")
+        return v
+
+    def vector(self, field: str, value: object, size: int = 3) -> np.ndarray:
+        if not isinstance(value, (list, tuple)) or len(value) != size:
+            raise self.fail(field, value, f"expected a list of {size} numbers")
+        return np.array([self.number(f"{field}[{i}]", v) for i, v in enumerate(value)])
+
+    def keys(self, field: str, data: dict, allowed: set[str]) -> None:
+        extra = sorted(set(data) - allowed)
+        if extra:
+            raise self.fail(f"{field}.{extra[0]}", data[extra[0]],
+                            f"unknown key; valid keys: {', '.join(sorted(allowed))}")
+
+    def path(self, field: str, value: object) -> Path:
+        if not isinstance(value, str) or not value:
+            raise self.fail(field, value, "expected a file path")
+        p = Path(value)
+        if not p.is_absolute() and self.base_dir is not None:
+            p = self.base_dir / p
+        if not p.is_file():
+            raise self.fail(field, value, f"no such file: {p}")
+        return p
+
+
+def _robot(r: _Reader, data: dict) -> tuple[Robot, str]:
+    spec = data.get("robot", "float_arm")
+    if not isinstance(spec, str) or not spec:
+        raise r.fail("robot", spec, "expected a built-in name or a URDF path")
+    base, tip = data.get("base_link"), data.get("tip_link")
+    for key, val in (("base_link", base), ("tip_link", tip)):
+        if val is not None and not isinstance(val, str):
+            raise r.fail(key, val, "expected a link name")
+    if spec in robots.BUILTIN:
+        if base is not None or tip is not None:
+            raise r.fail("robot", spec, "base_link / tip_link apply to URDF robots only")
+        return robots.BUILTIN[spec](), spec
+    if not spec.endswith(".urdf"):
+        raise r.fail("robot", spec, f"unknown robot; built-ins: {sorted(robots.BUILTIN)}, or "
+                                    "a path ending in .urdf")
+    path = r.path("robot", spec)
+    try:
+        return Robot.from_urdf(path, base_link=base, tip_link=tip), spec
+    except UnknownNameError as exc:
+        key = "tip_link" if exc.name == tip else "base_link"
+        raise r.fail(key, exc.name, str(exc)) from None
+
+
+def _start(r: _Reader, robot: Robot, value: object) -> np.ndarray:
+    if value is None:
+        return np.clip(np.zeros(robot.n_joints), robot.lower, robot.upper)
+    if isinstance(value, str):
+        if value not in robot.homes:
+            raise r.fail("start", value, f"unknown pose; valid: {sorted(robot.homes)}")
+        return robot.home(value)
+    if isinstance(value, list):
+        q = [r.number(f"start[{i}]", v) for i, v in enumerate(value)]
+        if len(q) != robot.n_joints:
+            raise r.fail("start", value, f"expected {robot.n_joints} angles")
+        return np.array(q)
+    if not isinstance(value, dict):
+        raise r.fail("start", value, "expected a pose name, a list of angles or {joint: angle}")
+    q = np.zeros(robot.n_joints)
+    for name, angle in value.items():
+        if name not in robot.joint_names:
+            raise r.fail(f"start.{name}", angle,
+                         f"unknown joint; valid: {', '.join(robot.joint_names)}")
+        q[robot.joint_index(name)] = r.number(f"start.{name}", angle)
+    return q
+
+
+def _cloud_points(r: _Reader, field: str, path: Path) -> np.ndarray:
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".npy":
+            pts = np.load(path, allow_pickle=False)
+        elif suffix in (".ply", ".pcd", ".xyz", ".txt", ".csv"):
+            if suffix in (".txt", ".csv", ".xyz"):
+                pts = np.loadtxt(path, delimiter="," if suffix == ".csv" else None)
+            else:
+                import trimesh
+
+                pts = np.asarray(trimesh.load(str(path)).vertices)
+        else:
+            raise r.fail(field, str(path), "point files must be .npy, .ply, .pcd, .xyz, .csv")
+    except SceneFileError:
+        raise
+    except Exception as exc:
+        raise r.fail(field, str(path), f"cannot read points: {exc}") from None
+    pts = np.asarray(pts, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] < 3:
+        raise r.fail(field, str(path), f"expected an (N, 3) array, got shape {pts.shape}")
+    pts = pts[:, :3]
+    if not np.all(np.isfinite(pts)):
+        raise r.fail(field, str(path), "points must be finite")
+    return pts
+
+
+def _obstacle(r: _Reader, i: int, item: object) -> Obstacle:
+    f = f"obstacles[{i}]"
+    if not isinstance(item, dict):
+        raise r.fail(f, item, "expected a mapping")
+    kind = item.get("type", "sphere")
+    if kind not in SHAPE_KEYS:
+        raise r.fail(f"{f}.type", kind, f"unknown type; valid: {', '.join(SHAPE_KEYS)}")
+    r.keys(f, item, SHAPE_KEYS[kind])
+    cell = r.number(f"{f}.cell", item.get("cell", DEFAULT_CELL), minimum=0.0, strict=True)
+
+    def need(key: str) -> Any:
+        if key not in item:
+            raise r.fail(f"{f}.{key}", None, f"required for type {kind}")
+        return item[key]
+
+    if kind == "sphere":
+        vel = r.vector(f"{f}.velocity", item["velocity"]) if "velocity" in item else np.zeros(3)
+        return Sphere(r.vector(f"{f}.center", need("center")),
+                      r.number(f"{f}.radius", need("radius"), minimum=0.0), vel)
+    if kind == "box":
+        size = r.vector(f"{f}.size", need("size"))
+        if np.any(size < 0):
+            raise r.fail(f"{f}.size", item["size"], "sides must be >= 0")
+        rpy = r.vector(f"{f}.rpy", item["rpy"]) if "rpy" in item else np.zeros(3)
+        return Box(r.vector(f"{f}.center", need("center")), size, rpy, cell)
+    if kind == "capsule":
+        return Capsule(r.vector(f"{f}.a", need("a")), r.vector(f"{f}.b", need("b")),
+                       r.number(f"{f}.radius", need("radius"), minimum=0.0), cell)
+    voxel = r.number(f"{f}.voxel", item.get("voxel", DEFAULT_CELL), minimum=0.0, strict=True)
+    if kind == "points":
+        if ("points" in item) == ("file" in item):
+            raise r.fail(f, item, "give exactly one of points: [[x, y, z], ...] or file: PATH")
+        if "points" in item:
+            raw = item["points"]
+            if not isinstance(raw, list):
+                raise r.fail(f"{f}.points", raw, "expected a list of [x, y, z]")
+            pts = np.array([r.vector(f"{f}.points[{k}]", p) for k, p in enumerate(raw)])
+            src = None
+        else:
+            path = r.path(f"{f}.file", item["file"])
+            pts, src = _cloud_points(r, f"{f}.file", path), str(path)
+        radius = r.number(f"{f}.radius", item.get("radius", 0.0), minimum=0.0)
+        return PointCloud(pts.reshape(-1, 3), radius, voxel, src)
+    path = r.path(f"{f}.file", need("file"))
+    scale = r.number(f"{f}.scale", item.get("scale", 1.0), minimum=0.0, strict=True)
+    offset = r.vector(f"{f}.offset", item["offset"]) if "offset" in item else np.zeros(3)
+    try:
+        return Mesh.from_file(path, voxel, scale, offset)
+    except Exception as exc:
+        raise r.fail(f"{f}.file", str(path), f"cannot read mesh: {exc}") from None
+
+
+def scene_from_dict(data: object, source: str = "<dict>", base_dir: Path | None = None) -> Scene:
+    """Build a :class:`Scene` from parsed YAML; raises :class:`SceneFileError` naming the field."""
+    r = _Reader(source, base_dir)
+    if not isinstance(data, dict):
+        raise r.fail("(top level)", type(data).__name__, "expected a mapping of keys")
+    r.keys("(top level)", data, TOP_KEYS)
+    robot, ref = _robot(r, data)
+    start = _start(r, robot, data.get("start"))
+    raw_obs = data.get("obstacles", []) or []
+    if not isinstance(raw_obs, list):
+        raise r.fail("obstacles", raw_obs, "expected a list")
+    obstacles = tuple(_obstacle(r, i, item) for i, item in enumerate(raw_obs))
+    raw_goals = data.get("goals")
+    if not isinstance(raw_goals, list) or not raw_goals:
+        raise r.fail("goals", raw_goals, "expected a non-empty list of [x, y, z]")
+    goals = np.array([r.vector(f"goals[{i}]", g) for i, g in enumerate(raw_goals)])
+    opts: dict[str, Any] = {}
+    for key, minimum, strict in (("time_step", 0.0, True), ("max_speed", 0.0, True),
+                                 ("tolerance", 0.0, True), ("margin", 0.0, False)):
+        if key in data:
+            opts[key] = r.number(key, data[key], minimum=minimum, strict=strict)
+    if "max_steps" in data:
+        ms = data["max_steps"]
+        if isinstance(ms, bool) or not isinstance(ms, int) or ms < 1:
+            raise r.fail("max_steps", ms, "expected a positive integer")
+        opts["max_steps"] = ms
+    name = data.get("name", Path(source).stem if source != "<dict>" else "scene")
+    if not isinstance(name, str):
+        raise r.fail("name", name, "expected a string")
+    try:
+        scene = Scene(robot=robot, start=start, goals=goals, obstacles=obstacles, name=name,
+                      robot_ref=ref, **opts)
+    except InvalidInputError as exc:
+        raise r.fail(exc.field, exc.value, str(exc).split(": ", 1)[-1]) from None
+    except JointLimitError as exc:
+        raise r.fail(f"start.{exc.joint}", exc.value,
+                     f"outside the joint limits [{exc.lower}, {exc.upper}] rad") from None
+    try:
+        validate_start(scene)
+    except InvalidInputError as exc:
+        raise r.fail(exc.field, exc.value, str(exc).split(": ", 1)[-1]) from None
+    return scene
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read a scene file (YAML); see ``docs/scene-format.md``.
+
+    Raises:
+        SceneFileError: the file is missing, not YAML, or a field is wrong (the message names it:
+            unknown keys, wrong types, NaN, negative radii, unknown joints, a start outside the
+            limits or in collision).
+    """
+    if isinstance(path, str) and path in BUILTIN_SCENES:
+        return BUILTIN_SCENES[path]()
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SceneFileError(str(p), "file", str(p), f"cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise SceneFileError(str(p), "file", str(p), "not UTF-8 text") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SceneFileError(str(p), "file", str(p), f"not valid YAML: {exc}") from None
+    return scene_from_dict(data, str(p), p.parent)
+
+
+def _cavity(home: str):
+    def make() -> Scene:
+        from vofabrik.scene.builtin import cavity
+
+        return cavity(home)
+
+    return make
+
+
+#: Scenes available by name wherever a scene path is accepted.
+BUILTIN_SCENES = {"cavity-extended": _cavity("extended"), "cavity-wrapped": _cavity("wrapped")}

@@ -1,0 +1,73 @@
+"""Breaking the symmetry of a straight chain asked to shorten along its own line.
+
+When every node of the chain lies on the line from its first joint to its tip and the target lies
+on that line too, closer, FABRIK's passes keep the chain straight: each node is asked to move
+along the line, which no single joint can do, so nothing moves (Jacobian solvers stall there too).
+The planner then starts the IK from a bent seed: three joints near the base whose axes are
+parallel to each other and perpendicular to the line turn by ``+ε, -2ε, +ε``, a small hump that
+leaves the rest of the chain parallel to the line. From there FABRIK can grow the hump. The choice
+is deterministic; it needs no knowledge of the scene.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vofabrik.robot.model import Robot
+
+#: Angle of the seed's hump [rad].
+EPSILON = 0.05
+#: Joints considered for the hump: the first part of the chain.
+HUMP_PART = 0.5
+
+
+def is_straight_retraction(points: np.ndarray, target: np.ndarray) -> bool:
+    """Whether ``points`` ``(n + 1, 3)`` lie on one line with ``target`` on it, inside the tip."""
+    base, tip = points[0], points[-1]
+    line = tip - base
+    length = float(np.linalg.norm(line))
+    if length < 1e-9:
+        return False
+    u = line / length
+    rel = points - base
+    off = rel - np.outer(rel @ u, u)
+    if np.max(np.linalg.norm(off, axis=1)) > 1e-6 * length:
+        return False
+    t = target - base
+    t_off = t - (t @ u) * u
+    return bool(np.linalg.norm(t_off) <= 1e-3 * length and t @ u < length)
+
+
+def straight_seed(robot: Robot, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The bent seed for a straight chain at ``q``, inside ``[lo, hi]`` (``q`` if none fits)."""
+    f = robot.frames(q)
+    pts = robot.forward_kinematics(q)
+    u = pts[-1] - pts[0]
+    u /= np.linalg.norm(u)
+    n = robot.n_joints
+    world_axes = [f[j + 1, :3, :3] @ robot.axes[j] for j in range(n)]
+    part = max(3, int(np.ceil(HUMP_PART * n)))
+    candidates = [j for j in range(min(part, n)) if abs(world_axes[j] @ u) < 1e-6]
+    for j1 in candidates:
+        group = [k for k in candidates if k > j1 and abs(world_axes[k] @ world_axes[j1]) > 1 - 1e-9]
+        if len(group) < 2:
+            continue
+        j2, j3 = group[0], group[1]
+        seed = np.array(q, dtype=np.float64)
+        for j, s in ((j1, 1.0), (j2, -2.0), (j3, 1.0)):
+            seed[j] += s * EPSILON * float(world_axes[j] @ world_axes[j1])
+        if np.all(seed >= lo) and np.all(seed <= hi):
+            return seed
+    return np.array(q, dtype=np.float64)
+
+
+def unfold_seed(q: np.ndarray, lo: np.ndarray, hi: np.ndarray, fraction: float) -> np.ndarray:
+    """Every joint moved towards 0 by ``fraction`` of its room in ``[lo, hi]``, never past 0.
+
+    A seed for when FABRIK is stuck with bends piled up against the joint limits: starting the
+    iterations from an unbent shape lets them find a configuration that spreads the bend.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    down = np.maximum(lo, q - fraction * (q - lo))
+    up = np.minimum(hi, q + fraction * (hi - q))
+    return np.where(q > 0, np.maximum(down, 0.0), np.minimum(up, 0.0))

@@ -1,0 +1,97 @@
+"""The planner: statuses, guarantees (checked by our own code and by FCL), determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vofabrik
+from scenes import moving_sphere, snake8, snake_sphere_on_path, sphere_on_path
+from vofabrik import GoalStatus
+from vofabrik.scene import Scene, Sphere
+
+pytest.importorskip("coal")
+pytest.importorskip("pinocchio")
+
+
+def assert_safe(scene: Scene, traj) -> None:
+    robot = scene.robot
+    assert np.all(traj.positions >= robot.lower) and np.all(traj.positions <= robot.upper)
+    step = np.abs(np.diff(traj.positions, axis=0))
+    assert np.all(step <= robot.velocity * scene.time_step)
+    report = vofabrik.check(scene, traj)
+    assert not report.violations or all(v.kind.value == "goal" for v in report.violations), \
+        report.summary()
+    assert report.min_obstacle_clearance >= scene.margin
+    assert report.min_self_clearance >= scene.margin
+
+
+@pytest.mark.parametrize("make", [sphere_on_path, snake_sphere_on_path])
+def test_bends_around_a_sphere_on_the_straight_path(make):
+    scene = make()
+    goal, sphere = scene.goals[0], scene.obstacles[0]
+    tip = scene.robot.tip(scene.start)
+    # the straight tip path really is blocked
+    s = np.clip((sphere.center - tip) @ (goal - tip) / np.sum((goal - tip) ** 2), 0, 1)
+    assert np.linalg.norm(tip + s * (goal - tip) - sphere.center) < sphere.radius
+    traj = vofabrik.plan(scene)
+    assert traj.goals[0].status is GoalStatus.REACHED
+    assert_safe(scene, traj)
+    assert vofabrik.check(scene, traj).ok
+
+
+def test_moving_sphere_crossing_the_path():
+    scene = moving_sphere()
+    traj = vofabrik.plan(scene)
+    assert traj.goals[0].status is GoalStatus.REACHED
+    assert_safe(scene, traj)
+
+
+def test_goal_inside_an_obstacle_is_unreachable_and_nothing_collides():
+    arm = snake8()
+    scene = Scene(arm, np.zeros(8), [[0.9, 0.3, 0.0], [1.1, -0.3, 0.0]],
+                  (Sphere([0.9, 0.3, 0.0], 0.1),), max_steps=100)
+    traj = vofabrik.plan(scene)
+    assert traj.goals[0].status is GoalStatus.UNREACHABLE
+    assert traj.goals[1].status is GoalStatus.REACHED
+    assert_safe(scene, traj)
+
+
+def test_goal_beyond_reach_is_unreachable():
+    arm = snake8()
+    scene = Scene(arm, np.zeros(8), [[3.0, 0.0, 0.0]])
+    traj = vofabrik.plan(scene)
+    assert traj.goals[0].status is GoalStatus.UNREACHABLE
+    assert len(traj.positions) == 1
+
+
+def test_start_in_self_collision_is_an_error():
+    arm = vofabrik.robots.float_arm()
+    folded = np.zeros(19)
+    folded[1::2] = np.radians(45)  # every pitch joint folded the same way: the arm curls into
+    folded[2::2] = np.radians(45)  # itself
+    with pytest.raises(vofabrik.InvalidInputError, match="start.*collision"):
+        vofabrik.plan(Scene(arm, folded, [[1.0, 0.0, 0.0]]))
+
+
+def test_start_in_collision_with_an_obstacle_is_an_error():
+    arm = snake8()
+    scene = Scene(arm, np.zeros(8), [[1.0, 0.0, 0.0]], (Sphere([0.6, 0.0, 0.0], 0.05),))
+    with pytest.raises(vofabrik.InvalidInputError, match=r"obstacles\[0\]"):
+        vofabrik.plan(scene)
+
+
+def test_self_collision_avoided_while_folding():
+    """Goals that fold the arm back beside itself: every point stays clear of the arm."""
+    arm = vofabrik.robots.float_arm()
+    scene = Scene(arm, np.zeros(19), [[1.6, 0.8, 0.0], [1.2, 0.6, 0.3]], max_steps=150)
+    traj = vofabrik.plan(scene)
+    assert_safe(scene, traj)
+
+
+def test_same_scene_twice_gives_identical_trajectories():
+    scene = sphere_on_path()
+    a, b = vofabrik.plan(scene), vofabrik.plan(scene)
+    assert a.positions.tobytes() == b.positions.tobytes()
+    assert a.times.tobytes() == b.times.tobytes()
+    assert [g.status for g in a.goals] == [g.status for g in b.goals]
