@@ -54,8 +54,12 @@ def test_moving_obstacle_is_taken_at_its_time():
     arm = snake8()
     # the arm stands still; the sphere arrives at the arm's tip at t = 1 s
     tip = arm.tip(np.zeros(8))
-    scene = Scene(arm, np.zeros(8), [tip],
-                  (Sphere(tip + [0, 0, 0.5], 0.05, [0, 0, -0.5]),))
+    scene = Scene(
+        arm,
+        np.zeros(8),
+        [tip],
+        (Sphere(tip + np.array([0, 0, 0.5]), 0.05, np.array([0, 0, -0.5])),),
+    )
     still = Trajectory(arm.joint_names, np.zeros((8, 8)), 0.2 * np.arange(8))
     report = vofabrik.check(scene, still)
     assert any(v.kind is ViolationKind.COLLISION for v in report.violations)

@@ -20,8 +20,11 @@ def test_extended_run_reaches_every_goal_with_no_violation():
     assert report.samples > len(traj.positions)  # sub-steps were checked
 
 
-@pytest.mark.xfail(strict=True, reason="known: from the wrapped coil the planner stalls on the "
-                   "first goal (FABRIK cannot uncoil the base part; see issue 3 note)")
+@pytest.mark.xfail(
+    strict=True,
+    reason="known: from the wrapped coil the planner stalls on the "
+    "first goal (FABRIK cannot uncoil the base part; see issue 3 note)",
+)
 def test_wrapped_run_reaches_every_goal():
     scene = cavity("wrapped")
     traj = vofabrik.plan(scene)

@@ -20,8 +20,9 @@ def assert_safe(scene: Scene, traj) -> None:
     step = np.abs(np.diff(traj.positions, axis=0))
     assert np.all(step <= robot.velocity * scene.time_step)
     report = vofabrik.check(scene, traj)
-    assert not report.violations or all(v.kind.value == "goal" for v in report.violations), \
+    assert not report.violations or all(v.kind.value == "goal" for v in report.violations), (
         report.summary()
+    )
     assert report.min_obstacle_clearance >= scene.margin
     assert report.min_self_clearance >= scene.margin
 
@@ -49,8 +50,13 @@ def test_moving_sphere_crossing_the_path():
 
 def test_goal_inside_an_obstacle_is_unreachable_and_nothing_collides():
     arm = snake8()
-    scene = Scene(arm, np.zeros(8), [[0.9, 0.3, 0.0], [1.1, -0.3, 0.0]],
-                  (Sphere([0.9, 0.3, 0.0], 0.1),), max_steps=100)
+    scene = Scene(
+        arm,
+        np.zeros(8),
+        [[0.9, 0.3, 0.0], [1.1, -0.3, 0.0]],
+        (Sphere([0.9, 0.3, 0.0], 0.1),),
+        max_steps=100,
+    )
     traj = vofabrik.plan(scene)
     assert traj.goals[0].status is GoalStatus.UNREACHABLE
     assert traj.goals[1].status is GoalStatus.REACHED

@@ -87,20 +87,35 @@ def test_validate_q_names_the_joint(arm):
 def test_public_api_is_pinned():
     assert sorted(vofabrik.__all__) == sorted(
         [
+            "Box",
+            "Capsule",
             "Capsules",
+            "GoalStatus",
             "IKResult",
             "IKStatus",
             "InvalidInputError",
             "JointLimitError",
+            "Mesh",
+            "PointCloud",
             "Robot",
+            "Scene",
+            "SceneFileError",
+            "Sphere",
+            "StepStatus",
+            "Trajectory",
+            "TrajectoryFileError",
             "UnknownNameError",
             "UnsupportedJointError",
             "UrdfError",
             "VofabrikError",
             "__version__",
+            "check",
+            "load_scene",
+            "plan",
             "robots",
             "solve_ik",
         ]
     )
     for name in vofabrik.__all__:
         assert hasattr(vofabrik, name)
+    assert callable(vofabrik.check) and callable(vofabrik.plan)

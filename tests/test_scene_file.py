@@ -46,8 +46,9 @@ def test_good_scene_loads(tmp_path):
 
 def test_builtin_pose_and_urdf_relative_path(tmp_path):
     (tmp_path / "arm.urdf").write_text(vofabrik.robots.snake_urdf(5))
-    scene = vofabrik.load_scene(write(tmp_path, "robot: arm.urdf\ntip_link: tip\n"
-                                                "goals: [[0.5, 0.2, 0]]\n"))
+    scene = vofabrik.load_scene(
+        write(tmp_path, "robot: arm.urdf\ntip_link: tip\ngoals: [[0.5, 0.2, 0]]\n")
+    )
     assert scene.robot.n_joints == 5
     scene = vofabrik.load_scene(write(tmp_path, "start: wrapped\ngoals: [[1, 0, 0]]\n"))
     np.testing.assert_array_equal(scene.start, scene.robot.home("wrapped"))
@@ -55,10 +56,15 @@ def test_builtin_pose_and_urdf_relative_path(tmp_path):
 
 def test_point_cloud_file(tmp_path):
     np.save(tmp_path / "cloud.npy", np.array([[2.0, 0.5, 0.5], [2.0, 0.52, 0.5]]))
-    scene = vofabrik.load_scene(write(tmp_path, """
+    scene = vofabrik.load_scene(
+        write(
+            tmp_path,
+            """
         obstacles: [{type: points, file: cloud.npy, radius: 0.01, voxel: 0.05}]
         goals: [[1, 0, 0]]
-    """))
+    """,
+        )
+    )
     assert scene.obstacles[0].points.shape == (2, 3)
 
 
@@ -66,18 +72,30 @@ def test_point_cloud_file(tmp_path):
     ("text", "field"),
     [
         ("goals: [[1, 0, 0]]\ncolour: red\n", "colour"),
-        ("goals: [[1, 0, 0]]\nobstacles: [{center: [1, 0, 0], radius: -0.1}]\n",
-         r"obstacles\[0\]\.radius"),
-        ("goals: [[1, 0, 0]]\nobstacles: [{center: [1, .nan, 0], radius: 0.1}]\n",
-         r"obstacles\[0\]\.center\[1\]"),
-        ("goals: [[1, 0, 0]]\nobstacles: [{center: [1, 0], radius: 0.1}]\n",
-         r"obstacles\[0\]\.center"),
-        ("goals: [[1, 0, 0]]\nobstacles: [{type: cone, center: [1, 0, 0]}]\n",
-         r"obstacles\[0\]\.type"),
-        ("goals: [[1, 0, 0]]\nobstacles: [{center: [1, 0, 0], radius: 0.1, size: 2}]\n",
-         r"obstacles\[0\]\.size"),
-        ("goals: [[1, 0, 0]]\nobstacles: [{type: box, center: [1, 0, 0]}]\n",
-         r"obstacles\[0\]\.size"),
+        (
+            "goals: [[1, 0, 0]]\nobstacles: [{center: [1, 0, 0], radius: -0.1}]\n",
+            r"obstacles\[0\]\.radius",
+        ),
+        (
+            "goals: [[1, 0, 0]]\nobstacles: [{center: [1, .nan, 0], radius: 0.1}]\n",
+            r"obstacles\[0\]\.center\[1\]",
+        ),
+        (
+            "goals: [[1, 0, 0]]\nobstacles: [{center: [1, 0], radius: 0.1}]\n",
+            r"obstacles\[0\]\.center",
+        ),
+        (
+            "goals: [[1, 0, 0]]\nobstacles: [{type: cone, center: [1, 0, 0]}]\n",
+            r"obstacles\[0\]\.type",
+        ),
+        (
+            "goals: [[1, 0, 0]]\nobstacles: [{center: [1, 0, 0], radius: 0.1, size: 2}]\n",
+            r"obstacles\[0\]\.size",
+        ),
+        (
+            "goals: [[1, 0, 0]]\nobstacles: [{type: box, center: [1, 0, 0]}]\n",
+            r"obstacles\[0\]\.size",
+        ),
         ("goals: [[1, 0, 0]]\nstart: {joint_99: 0.1}\n", "joint_99"),
         ("goals: [[1, 0, 0]]\nstart: {joint_2: 1.5}\n", "start"),
         ("goals: [[1, 0, 0]]\nstart: curled\n", "start"),

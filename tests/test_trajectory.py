@@ -59,18 +59,32 @@ def test_other_format_version_is_a_clear_error(tmp_path, traj):
 
 def test_plain_ros_shaped_file_reads(tmp_path):
     p = tmp_path / "ros.json"
-    p.write_text(json.dumps({"joint_names": ["a", "b"], "points": [
-        {"positions": [0, 0], "time_from_start": {"sec": 0, "nanosec": 0}},
-        {"positions": [0.1, 0.2], "time_from_start": {"sec": 0, "nanosec": 200000000}}]}))
+    p.write_text(
+        json.dumps(
+            {
+                "joint_names": ["a", "b"],
+                "points": [
+                    {"positions": [0, 0], "time_from_start": {"sec": 0, "nanosec": 0}},
+                    {"positions": [0.1, 0.2], "time_from_start": {"sec": 0, "nanosec": 200000000}},
+                ],
+            }
+        )
+    )
     t = Trajectory.from_json(p)
     assert t.times[1] == pytest.approx(0.2)
 
 
 @pytest.mark.parametrize(
     ("content", "field"),
-    [("{not json", "file"), ("[]", "top level"), ('{"format_version": 1}', "joint_names"),
-     ('{"joint_names": ["a"], "points": [{"positions": [1, 2], "time_from_start": 0}]}',
-      r"points\[0\]")],
+    [
+        ("{not json", "file"),
+        ("[]", "top level"),
+        ('{"format_version": 1}', "joint_names"),
+        (
+            '{"joint_names": ["a"], "points": [{"positions": [1, 2], "time_from_start": 0}]}',
+            r"points\[0\]",
+        ),
+    ],
 )
 def test_broken_files(tmp_path, content, field):
     p = tmp_path / "t.json"

@@ -1,5 +1,7 @@
 """vofabrik: collision-free IK and motion planning for hyper-redundant arms (VO-FABRIK)."""
 
+from typing import Any
+
 from vofabrik import robots
 from vofabrik.errors import (
     InvalidInputError,
@@ -16,7 +18,7 @@ from vofabrik.solver import IKResult, IKStatus, solve_ik
 from vofabrik.trajectory import GoalStatus, StepStatus, Trajectory, TrajectoryFileError
 
 
-def check(scene: Scene, trajectory: Trajectory, **kwargs):  # type: ignore[no-untyped-def]
+def check(scene: Scene, trajectory: Trajectory, **kwargs: Any) -> Any:
     """The independent FCL check (:func:`vofabrik.fcl_check.check`; needs ``vofabrik[check]``)."""
     from vofabrik.fcl_check import check as _check
 
@@ -28,29 +30,29 @@ __version__ = "0.1.0"
 __all__ = [
     "Box",
     "Capsule",
+    "Capsules",
     "GoalStatus",
+    "IKResult",
+    "IKStatus",
+    "InvalidInputError",
+    "JointLimitError",
     "Mesh",
     "PointCloud",
+    "Robot",
     "Scene",
     "SceneFileError",
     "Sphere",
     "StepStatus",
     "Trajectory",
     "TrajectoryFileError",
-    "check",
-    "load_scene",
-    "plan",
-    "Capsules",
-    "IKResult",
-    "IKStatus",
-    "InvalidInputError",
-    "JointLimitError",
-    "Robot",
     "UnknownNameError",
     "UnsupportedJointError",
     "UrdfError",
     "VofabrikError",
     "__version__",
+    "check",
+    "load_scene",
+    "plan",
     "robots",
     "solve_ik",
 ]

@@ -92,12 +92,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     traj = plan(scene)
     traj.to_json(args.output)
     for i, g in enumerate(traj.goals):
-        print(f"goal {i} {list(g.position)}: {g.status.value} after {g.steps} steps, "
-              f"tip {g.distance * 1e3:.1f} mm away")
+        print(
+            f"goal {i} {list(g.position)}: {g.status.value} after {g.steps} steps, "
+            f"tip {g.distance * 1e3:.1f} mm away"
+        )
     times = [s.compute_time for s in traj.steps]
     if times:
-        print(f"{len(times)} steps, median {1e3 * float(np.median(times)):.3f} ms per step; "
-              f"wrote {args.output}" + (" (partial: interrupted)" if traj.partial else ""))
+        print(
+            f"{len(times)} steps, median {1e3 * float(np.median(times)):.3f} ms per step; "
+            f"wrote {args.output}" + (" (partial: interrupted)" if traj.partial else "")
+        )
     return EXIT_OK if traj.all_reached and not traj.partial else EXIT_FAILED
 
 
@@ -119,8 +123,11 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from vofabrik import experiment
 
     out = Path(args.output) if args.output else None
-    runs = experiment.run(out, independent_check=not args.no_check,
-                          progress=lambda m: print(m, file=sys.stderr, flush=True))
+    runs = experiment.run(
+        out,
+        independent_check=not args.no_check,
+        progress=lambda m: print(m, file=sys.stderr, flush=True),
+    )
     text = experiment.table(runs)
     print(text)
     if out is not None:
@@ -149,8 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("trajectory")
     ck.set_defaults(func=_cmd_check)
     ex = sub.add_parser("experiment", help="the paper's cavity experiment and its Table 1")
-    ex.add_argument("-o", "--output", default="out/experiment",
-                    help="folder for the trajectories and the table (default out/experiment)")
+    ex.add_argument(
+        "-o",
+        "--output",
+        default="out/experiment",
+        help="folder for the trajectories and the table (default out/experiment)",
+    )
     ex.add_argument("--no-check", action="store_true", help="skip the independent FCL check")
     ex.set_defaults(func=_cmd_experiment)
     return p

@@ -31,8 +31,12 @@ class ExperimentRun:
     check_summary: str
 
 
-def run(out_dir: Path | None = None, *, independent_check: bool = True,
-        progress: Callable[[str], None] | None = None) -> list[ExperimentRun]:
+def run(
+    out_dir: Path | None = None,
+    *,
+    independent_check: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> list[ExperimentRun]:
     """Plan the cavity experiment from ``wrapped`` and ``extended``; check each with FCL."""
     runs = []
     for home in ("wrapped", "extended"):
@@ -66,19 +70,34 @@ def table(runs: list[ExperimentRun]) -> str:
         f = r.figures
         rows += [
             [f"**{home}**", "", "", ""],
-            ["joint disp. per step [rad], signed mean ± std", PAPER[home]["disp"],
-             PAPER_BIOIK[home]["disp"], f"{f.disp_mean:.4f} ± {f.disp_std:.4f}"],
+            [
+                "joint disp. per step [rad], signed mean ± std",
+                PAPER[home]["disp"],
+                PAPER_BIOIK[home]["disp"],
+                f"{f.disp_mean:.4f} ± {f.disp_std:.4f}",
+            ],
             ["joint disp. per step [rad], mean absolute", "", "", f"{f.disp_abs_mean:.4f}"],
-            ["time per step [s], mean ± std", PAPER[home]["time"], PAPER_BIOIK[home]["time"],
-             f"{f.time_mean:.5f} ± {f.time_std:.5f}"],
-            ["time per step [s], median (p95)", "", "",
-             f"{f.time_median:.5f} ({f.time_p95:.5f})"],
-            ["success (goals reached)", PAPER[home]["success"], PAPER_BIOIK[home]["success"],
-             f"{'yes' if f.success else 'no'} ({f.goals_reached}/{f.goals})"],
+            [
+                "time per step [s], mean ± std",
+                PAPER[home]["time"],
+                PAPER_BIOIK[home]["time"],
+                f"{f.time_mean:.5f} ± {f.time_std:.5f}",
+            ],
+            ["time per step [s], median (p95)", "", "", f"{f.time_median:.5f} ({f.time_p95:.5f})"],
+            [
+                "success (goals reached)",
+                PAPER[home]["success"],
+                PAPER_BIOIK[home]["success"],
+                f"{'yes' if f.success else 'no'} ({f.goals_reached}/{f.goals})",
+            ],
             ["steps (held still)", "", "", f"{f.steps} ({f.held})"],
             ["min clearance [m] (margin 0.01)", "", "", f"{f.min_clearance:.4f}"],
-            ["independent FCL check", "", "",
-             {True: "pass", False: "FAIL", None: "not run"}[r.check_ok]],
+            [
+                "independent FCL check",
+                "",
+                "",
+                {True: "pass", False: "FAIL", None: "not run"}[r.check_ok],
+            ],
         ]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     out += ["| " + " | ".join(row) + " |" for row in rows]

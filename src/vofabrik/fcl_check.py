@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -117,17 +118,24 @@ class _Obstacles:
             yield coal.Sphere(float(ob.radius)), eye, np.array(ob.center), float(ob.radius)
         elif isinstance(ob, Box):
             sx, sy, sz = (float(v) for v in ob.size)
-            yield coal.Box(sx, sy, sz), ob.rotation, np.array(ob.center), \
-                0.5 * float(np.linalg.norm(ob.size))
+            yield (
+                coal.Box(sx, sy, sz),
+                ob.rotation,
+                np.array(ob.center),
+                0.5 * float(np.linalg.norm(ob.size)),
+            )
         elif isinstance(ob, Capsule):
             d = ob.b - ob.a
             length = float(np.linalg.norm(d))
-            yield coal.Capsule(float(ob.radius), length), _z_to(d), (ob.a + ob.b) / 2.0, \
-                length / 2.0 + float(ob.radius)
+            yield (
+                coal.Capsule(float(ob.radius), length),
+                _z_to(d),
+                (ob.a + ob.b) / 2.0,
+                length / 2.0 + float(ob.radius),
+            )
         elif isinstance(ob, PointCloud):
             for p in ob.points:
-                yield coal.Sphere(max(float(ob.radius), 1e-9)), eye, np.array(p), \
-                    float(ob.radius)
+                yield coal.Sphere(max(float(ob.radius), 1e-9)), eye, np.array(p), float(ob.radius)
         elif isinstance(ob, Mesh):
             m = coal.BVHModelOBBRSS()
             m.beginModel(len(ob.faces), len(ob.vertices))
@@ -225,8 +233,9 @@ class _Arm:
         return np.array(out)
 
 
-def check(scene: Scene, trajectory: Trajectory, *, resolution: float | None = None,
-          reach: float = 0.1) -> CheckReport:
+def check(
+    scene: Scene, trajectory: Trajectory, *, resolution: float | None = None, reach: float = 0.1
+) -> CheckReport:
     """Check ``trajectory`` against ``scene`` independently of the solver.
 
     Checks: the first point is the scene's start at time 0; times increase by the scene's time
@@ -268,23 +277,35 @@ def check(scene: Scene, trajectory: Trajectory, *, resolution: float | None = No
     for k, q in enumerate(Q):
         bad = np.flatnonzero((q < robot.lower) | (q > robot.upper))
         for j in bad[:3]:
-            add(ViolationKind.LIMIT, k, f"{robot.joint_names[j]} = {q[j]!r} outside "
-                f"[{robot.lower[j]!r}, {robot.upper[j]!r}]")
+            add(
+                ViolationKind.LIMIT,
+                k,
+                f"{robot.joint_names[j]} = {q[j]!r} outside "
+                f"[{robot.lower[j]!r}, {robot.upper[j]!r}]",
+            )
     for k in range(1, len(Q)):
         step = np.abs(Q[k] - Q[k - 1])
         allowed = robot.velocity * (T[k] - T[k - 1]) * (1 + 1e-9)
         for j in np.flatnonzero(step > allowed)[:3]:
-            add(ViolationKind.VELOCITY, k, f"{robot.joint_names[j]} moved {step[j]:.6f} rad "
-                f"in {T[k] - T[k - 1]} s, limit {robot.velocity[j]} rad/s")
+            add(
+                ViolationKind.VELOCITY,
+                k,
+                f"{robot.joint_names[j]} moved {step[j]:.6f} rad "
+                f"in {T[k] - T[k - 1]} s, limit {robot.velocity[j]} rad/s",
+            )
 
     arm = _Arm(coal, pin, scene)
     obs = _Obstacles(coal, scene.obstacles)
     bounds = arm.bounds()
     frames = np.array(arm.frame_of)
-    pairs = [(i, k) for i in range(len(frames)) for k in range(i + 1, len(frames))
-             if abs(int(frames[i]) - int(frames[k])) >= 2]
+    pairs = [
+        (i, k)
+        for i in range(len(frames))
+        for k in range(i + 1, len(frames))
+        if abs(int(frames[i]) - int(frames[k])) >= 2
+    ]
     req = coal.DistanceRequest()
-    state = {"queries": 0, "obs": np.inf, "self": np.inf, "samples": 0}
+    state: dict[str, Any] = {"queries": 0, "obs": np.inf, "self": np.inf, "samples": 0}
 
     def sample(q: np.ndarray, t: float, at: float) -> None:
         arm.set(q)
@@ -297,32 +318,51 @@ def check(scene: Scene, trajectory: Trajectory, *, resolution: float | None = No
                 gap = np.linalg.norm(centres - p, axis=1) - obs.r - bounds[gi]
                 near = np.flatnonzero(gap < scene.margin + reach)
             else:
-                near = []
+                near = np.zeros(0, dtype=np.int64)
             for si in near:
                 shape, Ro, po, _, owner = obs.shapes[si]
-                d = coal.distance(g, coal.Transform3s(R, p), shape,
-                                  coal.Transform3s(Ro, po + t * obs.v[si]), req,
-                                  coal.DistanceResult())
+                d = coal.distance(
+                    g,
+                    coal.Transform3s(R, p),
+                    shape,
+                    coal.Transform3s(Ro, po + t * obs.v[si]),
+                    req,
+                    coal.DistanceResult(),
+                )
                 state["queries"] += 1
                 state["obs"] = min(state["obs"], d)
                 if d < scene.margin:
-                    link = arm.model.frames[arm.geom.geometryObjects[arm.objects[gi]]
-                                            .parentFrame].name
-                    add(ViolationKind.COLLISION, at, f"{link} to obstacles[{owner}]: "
-                        f"{d:.5f} m < margin {scene.margin} m")
+                    link = arm.model.frames[
+                        arm.geom.geometryObjects[arm.objects[gi]].parentFrame
+                    ].name
+                    add(
+                        ViolationKind.COLLISION,
+                        at,
+                        f"{link} to obstacles[{owner}]: {d:.5f} m < margin {scene.margin} m",
+                    )
         for i, k in pairs:
             (Ri, pi), (Rk, pk) = place[i], place[k]
             if np.linalg.norm(pi - pk) - bounds[i] - bounds[k] > scene.margin + reach:
                 continue
             gi_ = arm.geom.geometryObjects[arm.objects[i]].geometry
             gk_ = arm.geom.geometryObjects[arm.objects[k]].geometry
-            d = coal.distance(gi_, coal.Transform3s(Ri, pi), gk_, coal.Transform3s(Rk, pk), req,
-                              coal.DistanceResult())
+            d = coal.distance(
+                gi_,
+                coal.Transform3s(Ri, pi),
+                gk_,
+                coal.Transform3s(Rk, pk),
+                req,
+                coal.DistanceResult(),
+            )
             state["queries"] += 1
             state["self"] = min(state["self"], d)
             if d < scene.margin:
-                add(ViolationKind.SELF_COLLISION, at, f"links {arm.objects[i]} and "
-                    f"{arm.objects[k]}: {d:.5f} m < margin {scene.margin} m")
+                add(
+                    ViolationKind.SELF_COLLISION,
+                    at,
+                    f"links {arm.objects[i]} and "
+                    f"{arm.objects[k]}: {d:.5f} m < margin {scene.margin} m",
+                )
 
     def lever(q: np.ndarray) -> np.ndarray:
         arm.set(q)
@@ -332,10 +372,11 @@ def check(scene: Scene, trajectory: Trajectory, *, resolution: float | None = No
         out = np.zeros(robot.n_joints)
         for j in range(robot.n_joints):
             down = np.flatnonzero(frames >= j + 1)
-            far = np.linalg.norm(pts[j + 1:] - pts[j], axis=1).max(initial=0.0)
+            far = np.linalg.norm(pts[j + 1 :] - pts[j], axis=1).max(initial=0.0)
             if down.size:
-                far = max(far, float((np.linalg.norm(ends[down] - pts[j], axis=1)
-                                      + bounds[down]).max()))
+                far = max(
+                    far, float((np.linalg.norm(ends[down] - pts[j], axis=1) + bounds[down]).max())
+                )
             out[j] = far
         return out
 
@@ -365,8 +406,11 @@ def check(scene: Scene, trajectory: Trajectory, *, resolution: float | None = No
             reached.append(True)
         else:
             reached.append(False)
-            add(ViolationKind.GOAL, len(Q) - 1, f"goal {gi} {goal.tolist()} not reached "
-                f"(closest {d.min():.4f} m)")
+            add(
+                ViolationKind.GOAL,
+                len(Q) - 1,
+                f"goal {gi} {goal.tolist()} not reached (closest {d.min():.4f} m)",
+            )
     claimed = [g.status is GoalStatus.REACHED for g in trajectory.goals]
     for gi, (c, r) in enumerate(zip(claimed, reached)):
         if c and not r:
@@ -374,8 +418,8 @@ def check(scene: Scene, trajectory: Trajectory, *, resolution: float | None = No
     return CheckReport(
         ok=not violations,
         points=len(Q),
-        samples=state["samples"],
-        distance_queries=state["queries"],
+        samples=int(state["samples"]),
+        distance_queries=int(state["queries"]),
         min_obstacle_clearance=float(state["obs"]),
         min_self_clearance=float(state["self"]),
         margin=scene.margin,

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from vofabrik import safety, seed, tip_vo, vo
-from vofabrik.errors import InvalidInputError
 from vofabrik.geometry.cover import segment_spheres
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.scene.scene import Scene, validate_start
@@ -79,7 +78,7 @@ def _arrays(scene: Scene) -> _Arrays:
 def _interval_spheres(
     arr: _Arrays, near: np.ndarray, t0: float, t1: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Obstacle spheres (of ``near``) for the joint intervals over ``[t0, t1]``: moving ones swept."""
+    """Spheres (of ``near``) for the joint intervals over ``[t0, t1]``; moving ones swept."""
     moving = np.isin(near, arr.moving)
     static = near[~moving]
     cs = [arr.centers[static]]
@@ -180,8 +179,15 @@ class _Run:
             CANDIDATES,
         )
 
-    def ik(self, q: np.ndarray, target: np.ndarray, t: float, near: np.ndarray,
-           unfold: bool = False, tip_weight: float = 0.0):
+    def ik(
+        self,
+        q: np.ndarray,
+        target: np.ndarray,
+        t: float,
+        near: np.ndarray,
+        unfold: bool = False,
+        tip_weight: float = 0.0,
+    ):
         lo, hi = self.range_for(q)
         oc, orr = _interval_spheres(self.arr, near, t, t + self.ts)
         r, cm = self.robot, self.arr.cm
@@ -224,8 +230,12 @@ class _Run:
         dist = float(np.linalg.norm(goal - tip))
         near = self.near(q, t, NEAR)
         iters = 0
-        tries = [(v, scale, w) for v in self.velocities(tip, goal, t) for scale in STEP_SCALES
-                 for w in TIP_WEIGHTS]
+        tries = [
+            (v, scale, w)
+            for v in self.velocities(tip, goal, t)
+            for scale in STEP_SCALES
+            for w in TIP_WEIGHTS
+        ]
         for n_try, (v, scale, w) in enumerate(tries):
             target = tip + v * self.ts * scale
             q_new, it, _, found = self.ik(q, target, t, near, tip_weight=w)
@@ -249,8 +259,9 @@ class _Run:
         # holding is unsafe (a moving obstacle comes): any safe move will do
         for v in self.velocities(tip, tip + 1e-9, t):
             for scale in STEP_SCALES:
-                q_new, it, _, found = self.ik(q, tip + v * self.ts * scale, t, near, False,
-                                              TIP_WEIGHTS[0])
+                q_new, it, _, found = self.ik(
+                    q, tip + v * self.ts * scale, t, near, False, TIP_WEIGHTS[0]
+                )
                 iters += int(it)
                 if found:
                     clear, sub = self.motion(q, q_new, t)

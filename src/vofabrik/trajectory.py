@@ -1,4 +1,4 @@
-"""The planned trajectory and its JSON file (shaped like ROS ``trajectory_msgs/JointTrajectory``)."""
+"""The planned trajectory and its JSON file, shaped like ROS ``trajectory_msgs/JointTrajectory``."""
 
 from __future__ import annotations
 
@@ -243,7 +243,7 @@ def _from_dict(data: Any) -> Trajectory:
     steps = []
     for i, s in enumerate(data.get("steps", [])):
         try:
-            vals = {k: (math.nan if v is None else v) for k, v in s.items()}
+            vals: dict[str, Any] = {k: (math.nan if v is None else v) for k, v in s.items()}
             vals["status"] = StepStatus(vals["status"])
             steps.append(StepRecord(**vals))
         except (KeyError, TypeError, ValueError) as exc:

@@ -178,11 +178,11 @@ def vo_forward_pass(
     """One VO-FABRIK forward pass.
 
     Like :func:`vofabrik.fabrik.forward_pass`, with each joint's angle restricted to the free
-    piece of ``[lo[j], hi[j]]`` that holds ``q_ref[j]``, and a pull of relative weight ``rest``
-    towards angle 0 (the straight chain), which keeps joints off their limits where the chain
-    does not need them (FABRIK's passes otherwise pile bends up on a few joints). When ``q_ref[j]`` is itself forbidden
-    (the links before it moved), the nearest free piece is used instead (a *jump*: the end
-    configuration is clear, the motion to it must be checked).
+    piece of ``[lo[j], hi[j]]`` that holds ``q_ref[j]``, plus an optional pull of relative
+    weight ``rest`` towards angle 0 (the straight chain; the planner leaves it at 0, as every
+    weight tried made the cavity runs worse). When ``q_ref[j]`` is itself forbidden (the links
+    before it moved), the nearest free piece is used instead (a *jump*: the end configuration is
+    clear, the motion to it must be checked).
 
     Returns:
         ``(blocked, jumps)``: joints with no free angle at all, and joints that jumped.

@@ -8,8 +8,8 @@ its link about the axis: ``x(θ) - p = R(a, θ)(x - p)``. For an obstacle sphere
     γ = (a·d)(a·w),   α = d·w - γ,   β = d·(a × w).
 
 Both link shapes below reduce contact to ``α cos θ + β sin θ > t``: with ``A = √(α² + β²)`` and
-``φ = atan2(β, α)`` the forbidden angles are the open interval ``(φ - δ, φ + δ)``, ``δ = acos(t/A)``;
-empty when ``t ≥ A``, the whole circle when ``t < -A``.
+``φ = atan2(β, α)`` the forbidden angles are the open interval ``(φ - δ, φ + δ)``,
+``δ = acos(t/A)``; empty when ``t ≥ A``, the whole circle when ``t < -A``.
 
 * A *point* (link sphere of radius ``ρ`` at ``x``): contact when ``|x(θ) - c| < ρ + r``, that is
   ``t = (|w|² + |d|² - (ρ + r)²) / 2 - γ``.

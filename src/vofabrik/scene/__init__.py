@@ -5,6 +5,15 @@ from vofabrik.scene.obstacles import Box, Capsule, Mesh, Obstacle, PointCloud, S
 from vofabrik.scene.scene import Scene, SphereSet
 
 __all__ = [
-    "Box", "Capsule", "Mesh", "Obstacle", "PointCloud", "Scene", "SceneFileError", "SphereSet",
-    "Sphere", "load_scene", "scene_from_dict",
+    "Box",
+    "Capsule",
+    "Mesh",
+    "Obstacle",
+    "PointCloud",
+    "Scene",
+    "SceneFileError",
+    "Sphere",
+    "SphereSet",
+    "load_scene",
+    "scene_from_dict",
 ]

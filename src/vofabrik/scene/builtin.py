@@ -47,19 +47,31 @@ def cavity_obstacles() -> tuple[Box, ...]:
     band = outer - OPENING  # width of the wall pieces around the opening
     mid = (OPENING + outer) / 2.0
     wall = [
-        Box([x0, 0.0, mid], [t, 2 * outer, band], cell=FINE),  # above the opening
-        Box([x0, 0.0, -mid], [t, 2 * outer, band], cell=FINE),  # below
-        Box([x0, mid, 0.0], [t, band, 2 * OPENING], cell=FINE),  # beside, +y
-        Box([x0, -mid, 0.0], [t, band, 2 * OPENING], cell=FINE),  # beside, -y
+        Box(
+            np.array([x0, 0.0, mid]), np.array([t, 2 * outer, band]), cell=FINE
+        ),  # above the opening
+        Box(np.array([x0, 0.0, -mid]), np.array([t, 2 * outer, band]), cell=FINE),  # below
+        Box(np.array([x0, mid, 0.0]), np.array([t, band, 2 * OPENING]), cell=FINE),  # beside, +y
+        Box(np.array([x0, -mid, 0.0]), np.array([t, band, 2 * OPENING]), cell=FINE),  # beside, -y
     ]
     depth = BACK_X - (WALL_X + t)
     cx = WALL_X + t + depth / 2.0
     shell = [
-        Box([BACK_X + t / 2.0, 0.0, 0.0], [t, 2 * outer, 2 * outer], cell=COARSE),  # back
-        Box([cx, 0.0, HALF + t / 2.0], [depth, 2 * outer, t], cell=COARSE),  # top
-        Box([cx, 0.0, -HALF - t / 2.0], [depth, 2 * outer, t], cell=COARSE),  # bottom
-        Box([cx, HALF + t / 2.0, 0.0], [depth, t, 2 * HALF], cell=COARSE),  # side +y
-        Box([cx, -HALF - t / 2.0, 0.0], [depth, t, 2 * HALF], cell=COARSE),  # side -y
+        Box(
+            np.array([BACK_X + t / 2.0, 0.0, 0.0]), np.array([t, 2 * outer, 2 * outer]), cell=COARSE
+        ),  # back
+        Box(
+            np.array([cx, 0.0, HALF + t / 2.0]), np.array([depth, 2 * outer, t]), cell=COARSE
+        ),  # top
+        Box(
+            np.array([cx, 0.0, -HALF - t / 2.0]), np.array([depth, 2 * outer, t]), cell=COARSE
+        ),  # bottom
+        Box(
+            np.array([cx, HALF + t / 2.0, 0.0]), np.array([depth, t, 2 * HALF]), cell=COARSE
+        ),  # side +y
+        Box(
+            np.array([cx, -HALF - t / 2.0, 0.0]), np.array([depth, t, 2 * HALF]), cell=COARSE
+        ),  # side -y
     ]
     return tuple(wall + shell)
 

@@ -24,8 +24,18 @@ from vofabrik.scene.obstacles import (
 from vofabrik.scene.scene import Scene, validate_start
 
 TOP_KEYS = {
-    "robot", "base_link", "tip_link", "start", "obstacles", "goals", "time_step", "max_speed",
-    "tolerance", "margin", "max_steps", "name",
+    "robot",
+    "base_link",
+    "tip_link",
+    "start",
+    "obstacles",
+    "goals",
+    "time_step",
+    "max_speed",
+    "tolerance",
+    "margin",
+    "max_steps",
+    "name",
 }
 SHAPE_KEYS = {
     "sphere": {"type", "center", "radius", "velocity"},
@@ -55,8 +65,9 @@ class _Reader:
     def fail(self, field: str, value: object, reason: str) -> SceneFileError:
         return SceneFileError(self.source, field, value, reason)
 
-    def number(self, field: str, value: object, *, minimum: float | None = None,
-               strict: bool = False) -> float:
+    def number(
+        self, field: str, value: object, *, minimum: float | None = None, strict: bool = False
+    ) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(field, value, "expected a number")
         v = float(value)
@@ -74,8 +85,11 @@ class _Reader:
     def keys(self, field: str, data: dict, allowed: set[str]) -> None:
         extra = sorted(set(data) - allowed)
         if extra:
-            raise self.fail(f"{field}.{extra[0]}", data[extra[0]],
-                            f"unknown key; valid keys: {', '.join(sorted(allowed))}")
+            raise self.fail(
+                f"{field}.{extra[0]}",
+                data[extra[0]],
+                f"unknown key; valid keys: {', '.join(sorted(allowed))}",
+            )
 
     def path(self, field: str, value: object) -> Path:
         if not isinstance(value, str) or not value:
@@ -101,8 +115,11 @@ def _robot(r: _Reader, data: dict) -> tuple[Robot, str]:
             raise r.fail("robot", spec, "base_link / tip_link apply to URDF robots only")
         return robots.BUILTIN[spec](), spec
     if not spec.endswith(".urdf"):
-        raise r.fail("robot", spec, f"unknown robot; built-ins: {sorted(robots.BUILTIN)}, or "
-                                    "a path ending in .urdf")
+        raise r.fail(
+            "robot",
+            spec,
+            f"unknown robot; built-ins: {sorted(robots.BUILTIN)}, or a path ending in .urdf",
+        )
     path = r.path("robot", spec)
     try:
         return Robot.from_urdf(path, base_link=base, tip_link=tip), spec
@@ -119,23 +136,25 @@ def _start(r: _Reader, robot: Robot, value: object) -> np.ndarray:
             raise r.fail("start", value, f"unknown pose; valid: {sorted(robot.homes)}")
         return robot.home(value)
     if isinstance(value, list):
-        q = [r.number(f"start[{i}]", v) for i, v in enumerate(value)]
-        if len(q) != robot.n_joints:
+        angles = [r.number(f"start[{i}]", v) for i, v in enumerate(value)]
+        if len(angles) != robot.n_joints:
             raise r.fail("start", value, f"expected {robot.n_joints} angles")
-        return np.array(q)
+        return np.array(angles)
     if not isinstance(value, dict):
         raise r.fail("start", value, "expected a pose name, a list of angles or {joint: angle}")
     q = np.zeros(robot.n_joints)
     for name, angle in value.items():
         if name not in robot.joint_names:
-            raise r.fail(f"start.{name}", angle,
-                         f"unknown joint; valid: {', '.join(robot.joint_names)}")
+            raise r.fail(
+                f"start.{name}", angle, f"unknown joint; valid: {', '.join(robot.joint_names)}"
+            )
         q[robot.joint_index(name)] = r.number(f"start.{name}", angle)
     return q
 
 
 def _cloud_points(r: _Reader, field: str, path: Path) -> np.ndarray:
     suffix = path.suffix.lower()
+    pts: Any
     try:
         if suffix == ".npy":
             pts = np.load(path, allow_pickle=False)
@@ -145,7 +164,8 @@ def _cloud_points(r: _Reader, field: str, path: Path) -> np.ndarray:
             else:
                 import trimesh
 
-                pts = np.asarray(trimesh.load(str(path)).vertices)
+                loaded: Any = trimesh.load(str(path))
+                pts = np.asarray(loaded.vertices)
         else:
             raise r.fail(field, str(path), "point files must be .npy, .ply, .pcd, .xyz, .csv")
     except SceneFileError:
@@ -178,8 +198,11 @@ def _obstacle(r: _Reader, i: int, item: object) -> Obstacle:
 
     if kind == "sphere":
         vel = r.vector(f"{f}.velocity", item["velocity"]) if "velocity" in item else np.zeros(3)
-        return Sphere(r.vector(f"{f}.center", need("center")),
-                      r.number(f"{f}.radius", need("radius"), minimum=0.0), vel)
+        return Sphere(
+            r.vector(f"{f}.center", need("center")),
+            r.number(f"{f}.radius", need("radius"), minimum=0.0),
+            vel,
+        )
     if kind == "box":
         size = r.vector(f"{f}.size", need("size"))
         if np.any(size < 0):
@@ -187,8 +210,12 @@ def _obstacle(r: _Reader, i: int, item: object) -> Obstacle:
         rpy = r.vector(f"{f}.rpy", item["rpy"]) if "rpy" in item else np.zeros(3)
         return Box(r.vector(f"{f}.center", need("center")), size, rpy, cell)
     if kind == "capsule":
-        return Capsule(r.vector(f"{f}.a", need("a")), r.vector(f"{f}.b", need("b")),
-                       r.number(f"{f}.radius", need("radius"), minimum=0.0), cell)
+        return Capsule(
+            r.vector(f"{f}.a", need("a")),
+            r.vector(f"{f}.b", need("b")),
+            r.number(f"{f}.radius", need("radius"), minimum=0.0),
+            cell,
+        )
     voxel = r.number(f"{f}.voxel", item.get("voxel", DEFAULT_CELL), minimum=0.0, strict=True)
     if kind == "points":
         if ("points" in item) == ("file" in item):
@@ -230,8 +257,12 @@ def scene_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
         raise r.fail("goals", raw_goals, "expected a non-empty list of [x, y, z]")
     goals = np.array([r.vector(f"goals[{i}]", g) for i, g in enumerate(raw_goals)])
     opts: dict[str, Any] = {}
-    for key, minimum, strict in (("time_step", 0.0, True), ("max_speed", 0.0, True),
-                                 ("tolerance", 0.0, True), ("margin", 0.0, False)):
+    for key, minimum, strict in (
+        ("time_step", 0.0, True),
+        ("max_speed", 0.0, True),
+        ("tolerance", 0.0, True),
+        ("margin", 0.0, False),
+    ):
         if key in data:
             opts[key] = r.number(key, data[key], minimum=minimum, strict=strict)
     if "max_steps" in data:
@@ -243,13 +274,23 @@ def scene_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
     if not isinstance(name, str):
         raise r.fail("name", name, "expected a string")
     try:
-        scene = Scene(robot=robot, start=start, goals=goals, obstacles=obstacles, name=name,
-                      robot_ref=ref, **opts)
+        scene = Scene(
+            robot=robot,
+            start=start,
+            goals=goals,
+            obstacles=obstacles,
+            name=name,
+            robot_ref=ref,
+            **opts,
+        )
     except InvalidInputError as exc:
         raise r.fail(exc.field, exc.value, str(exc).split(": ", 1)[-1]) from None
     except JointLimitError as exc:
-        raise r.fail(f"start.{exc.joint}", exc.value,
-                     f"outside the joint limits [{exc.lower}, {exc.upper}] rad") from None
+        raise r.fail(
+            f"start.{exc.joint}",
+            exc.value,
+            f"outside the joint limits [{exc.lower}, {exc.upper}] rad",
+        ) from None
     try:
         validate_start(scene)
     except InvalidInputError as exc:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -141,7 +141,7 @@ class Mesh(Obstacle):
         """Load a mesh file that trimesh reads (STL, OBJ, PLY, ...)."""
         import trimesh
 
-        m = trimesh.load(str(path), force="mesh")
+        m: Any = trimesh.load(str(path), force="mesh")
         v = np.asarray(m.vertices, dtype=np.float64) * scale + np.asarray(offset, float)
         return cls(v, np.asarray(m.faces), voxel, str(path))
 

@@ -146,7 +146,7 @@ def start_clearance(scene: Scene) -> tuple[float, str]:
 
 
 def validate_start(scene: Scene) -> None:
-    """Raise :class:`InvalidInputError` (field ``start``) if the start is not clear by the margin."""
+    """Raise :class:`InvalidInputError` (field ``start``) unless the start clears the margin."""
     d, what = start_clearance(scene)
     if d < scene.margin:
         raise InvalidInputError(
