@@ -28,6 +28,7 @@ class ExperimentRun:
     trajectory: Trajectory
     figures: RunFigures
     check_ok: bool | None
+    """True when the FCL check found no limit, speed or clearance violation."""
     check_summary: str
 
 
@@ -55,7 +56,9 @@ def run(
             if progress:
                 progress(f"checking the {home} run with FCL ...")
             report = check(scene, traj)
-            ok, summary = report.ok, report.summary()
+            # the safety verdict: limits, speeds, clearances (goals are reported on their own)
+            ok = not [v for v in report.violations if v.kind.value != "goal"]
+            summary = report.summary()
         runs.append(ExperimentRun(home, traj, figures(traj), ok, summary))
     return runs
 

@@ -161,6 +161,13 @@ class _Run:
         return float(d), int(n)
 
     def velocities(self, tip: np.ndarray, goal: np.ndarray, t: float) -> np.ndarray:
+        """Tip velocities to try: the VO's choices with the berth, then without it."""
+        wide = self._velocities(tip, goal, t, self.berth)
+        if self.berth == 0.0:
+            return wide
+        return np.concatenate([wide, self._velocities(tip, goal, t, 0.0)])
+
+    def _velocities(self, tip: np.ndarray, goal: np.ndarray, t: float, berth: float) -> np.ndarray:
         gap = goal - tip
         dist = float(np.linalg.norm(gap))
         speed = min(self.scene.max_speed, dist / self.ts)
@@ -174,7 +181,7 @@ class _Run:
             a.centers + t * a.velocities,
             a.velocities,
             a.radii,
-            a.cm.tip_radius + self.scene.margin + self.berth,
+            a.cm.tip_radius + self.scene.margin + berth,
             self.ts,
             CANDIDATES,
         )
