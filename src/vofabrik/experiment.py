@@ -96,7 +96,7 @@ def table(runs: list[ExperimentRun]) -> str:
             ["steps (held still)", "", "", f"{f.steps} ({f.held})"],
             ["min clearance [m] (margin 0.01)", "", "", f"{f.min_clearance:.4f}"],
             [
-                "independent FCL check",
+                "independent FCL check: limits, speeds, clearances",
                 "",
                 "",
                 {True: "pass", False: "FAIL", None: "not run"}[r.check_ok],

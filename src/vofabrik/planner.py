@@ -32,8 +32,6 @@ PULL_WINDOW = 4
 TIP_WEIGHTS = (0.0, 4.0)
 #: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
 REST = 0.0
-#: Fraction of each joint's rate bound by which the last-resort seed unbends it.
-UNFOLD = 1.0
 #: Extra clearance the tip's VO keeps, as a fraction of the longest link [m/m].
 BERTH = 0.5
 #: Tip-step fractions tried in turn when a step fails its check.
@@ -138,6 +136,23 @@ class _Run:
     def motion(self, q0: np.ndarray, q1: np.ndarray, t0: float) -> tuple[float, int]:
         """Clearance along ``q0 → q1`` over the step from ``t0``; spheres out of reach skipped."""
         r, c, a = self.robot, self.robot.capsules, self.arr
+        t1 = t0 + self.ts
+        # the end configuration first: one query that rejects most failing moves cheaply
+        end = self.near(q1, t1, self.need)
+        d_end = safety.clearance(
+            r.origins,
+            r.axes,
+            c.frame,
+            c.a,
+            c.b,
+            c.radius,
+            q1,
+            a.centers[end] + t1 * a.velocities[end],
+            a.radii[end],
+            np.inf,
+        )[0]
+        if d_end < self.need:
+            return float(d_end), 1
         bound = safety.motion_bound(q0, q1, a.cm.reach)
         idx = self.near(q0, t0, bound + self.need + self.res)
         d, n = safety.motion_clearance(
@@ -161,13 +176,6 @@ class _Run:
         return float(d), int(n)
 
     def velocities(self, tip: np.ndarray, goal: np.ndarray, t: float) -> np.ndarray:
-        """Tip velocities to try: the VO's choices with the berth, then without it."""
-        wide = self._velocities(tip, goal, t, self.berth)
-        if self.berth == 0.0:
-            return wide
-        return np.concatenate([wide, self._velocities(tip, goal, t, 0.0)])
-
-    def _velocities(self, tip: np.ndarray, goal: np.ndarray, t: float, berth: float) -> np.ndarray:
         gap = goal - tip
         dist = float(np.linalg.norm(gap))
         speed = min(self.scene.max_speed, dist / self.ts)
@@ -181,7 +189,7 @@ class _Run:
             a.centers + t * a.velocities,
             a.velocities,
             a.radii,
-            a.cm.tip_radius + self.scene.margin + berth,
+            a.cm.tip_radius + self.scene.margin + self.berth,
             self.ts,
             CANDIDATES,
         )
@@ -192,16 +200,13 @@ class _Run:
         target: np.ndarray,
         t: float,
         near: np.ndarray,
-        unfold: bool = False,
         tip_weight: float = 0.0,
     ):
         lo, hi = self.range_for(q)
         oc, orr = _interval_spheres(self.arr, near, t, t + self.ts)
         r, cm = self.robot, self.arr.cm
         q_init = q
-        if unfold:
-            q_init = seed.unfold_seed(q, lo, hi, UNFOLD)
-        elif seed.is_straight_retraction(r.forward_kinematics(q), target):
+        if seed.is_straight_retraction(r.forward_kinematics(q), target):
             q_init = seed.straight_seed(r, q, lo, hi)
         return vo.vo_solve(
             r.origins,
@@ -263,11 +268,20 @@ class _Run:
         clear, sub = self.motion(q, q, t)
         if clear >= self.need:
             return q.copy(), StepStatus.HELD, iters, 0.0, clear, sub
-        # holding is unsafe (a moving obstacle comes): any safe move will do
-        for v in self.velocities(tip, tip + 1e-9, t):
+        # holding is unsafe (a moving obstacle comes): move the tip away from the nearest moving
+        # sphere, or take any safe move the VO offers
+        a = self.arr
+        away = tip - tip  # zero
+        if len(a.moving):
+            c = a.centers[a.moving] + t * a.velocities[a.moving]
+            k = int(np.argmin(np.linalg.norm(c - tip, axis=1)))
+            away = tip - c[k]
+        norm = float(np.linalg.norm(away))
+        flee = tip + (away / norm if norm > 0 else away) * self.scene.max_speed * self.ts * 10
+        for v in self.velocities(tip, flee, t):
             for scale in STEP_SCALES:
                 q_new, it, _, found = self.ik(
-                    q, tip + v * self.ts * scale, t, near, False, TIP_WEIGHTS[0]
+                    q, tip + v * self.ts * scale, t, near, tip_weight=TIP_WEIGHTS[0]
                 )
                 iters += int(it)
                 if found:

@@ -59,15 +59,3 @@ def straight_seed(robot: Robot, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -
         if np.all(seed >= lo) and np.all(seed <= hi):
             return seed
     return np.array(q, dtype=np.float64)
-
-
-def unfold_seed(q: np.ndarray, lo: np.ndarray, hi: np.ndarray, fraction: float) -> np.ndarray:
-    """Every joint moved towards 0 by ``fraction`` of its room in ``[lo, hi]``, never past 0.
-
-    A seed for when FABRIK is stuck with bends piled up against the joint limits: starting the
-    iterations from an unbent shape lets them find a configuration that spreads the bend.
-    """
-    q = np.asarray(q, dtype=np.float64)
-    down = np.maximum(lo, q - fraction * (q - lo))
-    up = np.minimum(hi, q + fraction * (hi - q))
-    return np.where(q > 0, np.maximum(down, 0.0), np.minimum(up, 0.0))
