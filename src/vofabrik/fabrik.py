@@ -147,6 +147,50 @@ def joint_pull(
 
 
 @njit(cache=True)
+def joint_pulls(
+    T: np.ndarray,
+    axis: np.ndarray,
+    F_child: np.ndarray,
+    p: np.ndarray,
+    b: np.ndarray,
+    j: int,
+    window: int,
+    tip_weight: float,
+) -> tuple[float, float]:
+    """Summed pulls ``(Σ wα, Σ wβ)`` of the next ``window`` nodes and the tip on joint ``j``.
+
+    Each node ``k`` has weight 1, the tip ``1 + tip_weight`` (or ``tip_weight`` when it lies
+    beyond the window); see :func:`joint_pull`.
+    """
+    n = p.shape[0] - 1
+    sa = 0.0
+    sb = 0.0
+    last = min(j + window, n)
+    for k in range(j + 1, last + 1):
+        wk = 1.0 + (tip_weight if k == n else 0.0)
+        al, be = joint_pull(T, axis, F_child, p[k], b[k])
+        sa += wk * al
+        sb += wk * be
+    if last < n and tip_weight > 0.0:
+        al, be = joint_pull(T, axis, F_child, p[n], b[n])
+        sa += tip_weight * al
+        sb += tip_weight * be
+    return sa, sb
+
+
+@njit(cache=True)
+def place_joint(T: np.ndarray, axis: np.ndarray, angle: float, out: np.ndarray) -> None:
+    """Write the child frame ``T @ Rot(axis, angle)`` into ``out`` (all ``(4, 4)``)."""
+    R = rotation(axis, angle)
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = T[r, 0] * R[0, c] + T[r, 1] * R[1, c] + T[r, 2] * R[2, c]
+        out[r, 3] = T[r, 3]
+    out[3, :3] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(cache=True)
 def forward_pass(
     origins: np.ndarray,
     axes: np.ndarray,
@@ -172,30 +216,13 @@ def forward_pass(
     T = np.empty((4, 4))
     for j in range(n):
         compose(F[j], origins[j], T)
-        sa = 0.0
-        sb = 0.0
-        last = min(j + window, n)
-        for k in range(j + 1, last + 1):
-            wk = 1.0 + (tip_weight if k == n else 0.0)
-            al, be = joint_pull(T, axes[j], F[j + 1], p[k], b[k])
-            sa += wk * al
-            sb += wk * be
-        if last < n and tip_weight > 0.0:
-            al, be = joint_pull(T, axes[j], F[j + 1], p[n], b[n])
-            sa += tip_weight * al
-            sb += tip_weight * be
+        sa, sb = joint_pulls(T, axes[j], F[j + 1], p, b, j, window, tip_weight)
         theta = q[j]
         if sa * sa + sb * sb > 1e-30:
             theta = np.arctan2(sb, sa)
         p[j] = T[:3, 3]
         q[j] = best_angle(theta, lo[j], hi[j], q[j])
-        R = rotation(axes[j], q[j])
-        for r in range(3):
-            for c in range(3):
-                F[j + 1, r, c] = T[r, 0] * R[0, c] + T[r, 1] * R[1, c] + T[r, 2] * R[2, c]
-            F[j + 1, r, 3] = T[r, 3]
-        F[j + 1, 3, :3] = 0.0
-        F[j + 1, 3, 3] = 1.0
+        place_joint(T, axes[j], q[j], F[j + 1])
     compose(F[n], origins[n], F[n + 1])
     p[n] = F[n + 1, :3, 3]
 

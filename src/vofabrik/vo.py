@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.fabrik import best_angle, joint_pull, node_lengths
+from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_joint
 from vofabrik.geometry.intervals import free_piece, point_interval, segment_interval
-from vofabrik.robot.kinematics import compose, compose_joint, rotation
+from vofabrik.robot.kinematics import compose, compose_joint
 
 #: Angular padding of every forbidden interval [rad].
 PAD = 1e-9
@@ -194,18 +194,7 @@ def vo_forward_pass(
     _place_covers(F, 0, cover_start, cover_local, cover_world)
     for j in range(n):
         compose(F[j], origins[j], T)
-        sa = 0.0
-        sb = 0.0
-        last = min(j + window, n)
-        for k in range(j + 1, last + 1):
-            wk = 1.0 + (tip_weight if k == n else 0.0)
-            al, be = joint_pull(T, axes[j], F[j + 1], p[k], b[k])
-            sa += wk * al
-            sb += wk * be
-        if last < n and tip_weight > 0.0:
-            al, be = joint_pull(T, axes[j], F[j + 1], p[n], b[n])
-            sa += tip_weight * al
-            sb += tip_weight * be
+        sa, sb = joint_pulls(T, axes[j], F[j + 1], p, b, j, window, tip_weight)
         want = q[j]
         amp = np.sqrt(sa * sa + sb * sb)
         if amp > 1e-15:
@@ -260,13 +249,7 @@ def vo_forward_pass(
                 jumps += 1
             q[j] = best_angle(want, plo, phi, q_ref[j])
         p[j] = T[:3, 3]
-        R = rotation(axes[j], q[j])
-        for r in range(3):
-            for c in range(3):
-                F[j + 1, r, c] = T[r, 0] * R[0, c] + T[r, 1] * R[1, c] + T[r, 2] * R[2, c]
-            F[j + 1, r, 3] = T[r, 3]
-        F[j + 1, 3, :3] = 0.0
-        F[j + 1, 3, 3] = 1.0
+        place_joint(T, axes[j], q[j], F[j + 1])
         _place_covers(F, j + 1, cover_start, cover_local, cover_world)
     compose(F[n], origins[n], F[n + 1])
     p[n] = F[n + 1, :3, 3]
