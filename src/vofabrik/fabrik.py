@@ -133,16 +133,26 @@ def joint_pull(
     puts the point at distance ``|x(θ) - target|`` with
     ``|x(θ) - target|² = const - 2 (α cos θ + β sin θ)``; this returns ``(α, β)``.
     """
-    a = T[:3, :3] @ axis
-    rel = x_old - F_old[:3, 3]
-    loc = F_old[:3, :3].T @ rel  # in the child link's frame
-    w = T[:3, :3] @ loc  # at angle 0, in the base frame
-    d = target - T[:3, 3]
-    aw = a[0] * w[0] + a[1] * w[1] + a[2] * w[2]
-    ad = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
-    alpha = d[0] * w[0] + d[1] * w[1] + d[2] * w[2] - aw * ad
-    axw = np.cross(a, w)
-    beta = d[0] * axw[0] + d[1] * axw[1] + d[2] * axw[2]
+    # scalar arithmetic: no temporary arrays in the innermost loop
+    a0 = T[0, 0] * axis[0] + T[0, 1] * axis[1] + T[0, 2] * axis[2]
+    a1 = T[1, 0] * axis[0] + T[1, 1] * axis[1] + T[1, 2] * axis[2]
+    a2 = T[2, 0] * axis[0] + T[2, 1] * axis[1] + T[2, 2] * axis[2]
+    r0 = x_old[0] - F_old[0, 3]
+    r1 = x_old[1] - F_old[1, 3]
+    r2 = x_old[2] - F_old[2, 3]
+    l0 = F_old[0, 0] * r0 + F_old[1, 0] * r1 + F_old[2, 0] * r2  # in the child link's frame
+    l1 = F_old[0, 1] * r0 + F_old[1, 1] * r1 + F_old[2, 1] * r2
+    l2 = F_old[0, 2] * r0 + F_old[1, 2] * r1 + F_old[2, 2] * r2
+    w0 = T[0, 0] * l0 + T[0, 1] * l1 + T[0, 2] * l2  # at angle 0, in the base frame
+    w1 = T[1, 0] * l0 + T[1, 1] * l1 + T[1, 2] * l2
+    w2 = T[2, 0] * l0 + T[2, 1] * l1 + T[2, 2] * l2
+    d0 = target[0] - T[0, 3]
+    d1 = target[1] - T[1, 3]
+    d2 = target[2] - T[2, 3]
+    aw = a0 * w0 + a1 * w1 + a2 * w2
+    ad = a0 * d0 + a1 * d1 + a2 * d2
+    alpha = d0 * w0 + d1 * w1 + d2 * w2 - aw * ad
+    beta = d0 * (a1 * w2 - a2 * w1) + d1 * (a2 * w0 - a0 * w2) + d2 * (a0 * w1 - a1 * w0)
     return alpha, beta
 
 
