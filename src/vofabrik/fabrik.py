@@ -238,6 +238,21 @@ def forward_pass(
 
 
 @njit(cache=True)
+def place_chain(origins: np.ndarray, axes: np.ndarray, q: np.ndarray):
+    """Frames ``(n + 2, 4, 4)`` and nodes ``(n + 1, 3)`` of the chain at ``q``, for the passes."""
+    n = axes.shape[0]
+    F = np.empty((n + 2, 4, 4))
+    F[0] = np.eye(4)
+    p = np.empty((n + 1, 3))
+    for j in range(n):
+        compose_joint(F[j], origins[j], axes[j], q[j], F[j + 1])
+        p[j] = F[j + 1, :3, 3]
+    compose(F[n], origins[n], F[n + 1])
+    p[n] = F[n + 1, :3, 3]
+    return F, p
+
+
+@njit(cache=True)
 def limited_solve(
     origins: np.ndarray,
     axes: np.ndarray,
@@ -272,16 +287,8 @@ def limited_solve(
     n = axes.shape[0]
     q = q0.copy()
     lengths = node_lengths(origins, axes)
-    F = np.empty((n + 2, 4, 4))
-    F[0] = np.eye(4)
-    p = np.empty((n + 1, 3))
+    F, p = place_chain(origins, axes, q)
     b = np.empty((n + 1, 3))
-    # Place the start configuration (a forward pass with the current angles).
-    for j in range(n):
-        compose_joint(F[j], origins[j], axes[j], q[j], F[j + 1])
-        p[j] = F[j + 1, :3, 3]
-    compose(F[n], origins[n], F[n + 1])
-    p[n] = F[n + 1, :3, 3]
     best_q = q.copy()
     best = np.sqrt(np.sum((p[n] - target) ** 2))
     it = 0

@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_joint
+from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_chain, place_joint
 from vofabrik.geometry.intervals import free_piece, point_interval, segment_interval
-from vofabrik.robot.kinematics import compose, compose_joint
+from vofabrik.robot.kinematics import compose
 
 #: Angular padding of every forbidden interval [rad].
 PAD = 1e-9
@@ -351,15 +351,8 @@ def vo_solve(
     n = axes.shape[0]
     q = q_init.copy()
     lengths = node_lengths(origins, axes)
-    F = np.empty((n + 2, 4, 4))
-    F[0] = np.eye(4)
-    p = np.empty((n + 1, 3))
+    F, p = place_chain(origins, axes, q)
     b = np.empty((n + 1, 3))
-    for j in range(n):
-        compose_joint(F[j], origins[j], axes[j], q[j], F[j + 1])
-        p[j] = F[j + 1, :3, 3]
-    compose(F[n], origins[n], F[n + 1])
-    p[n] = F[n + 1, :3, 3]
     best_q = q_ref.copy()
     best = np.inf
     found = False
