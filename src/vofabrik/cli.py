@@ -132,8 +132,116 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     print(text)
     if out is not None:
         (out / "table1.md").write_text(text + "\n", encoding="utf-8")
+        _experiment_figures(out, runs)
     ok = all(r.figures.success and r.check_ok is not False for r in runs)
     return EXIT_OK if ok else EXIT_FAILED
+
+
+class MissingExtraError(VofabrikError):
+    """A command needs the optional ``viz`` extra, which is not installed."""
+
+
+def _viz(module: str):
+    """Import ``vofabrik.viz.<module>``, or raise :class:`MissingExtraError` with the fix."""
+    import importlib
+
+    from vofabrik.viz import INSTALL_HINT, missing_extra
+
+    try:
+        return importlib.import_module(f"vofabrik.viz.{module}")
+    except ImportError as exc:
+        if not missing_extra(exc):
+            raise
+        raise MissingExtraError(
+            f"this command needs the viz extra ({exc.name} is not installed): {INSTALL_HINT}"
+        ) from None
+
+
+def _experiment_figures(out, runs) -> None:
+    from vofabrik.scene.builtin import cavity
+
+    try:
+        report = _viz("report")
+    except MissingExtraError as exc:
+        print(f"vofabrik: figures not written: {exc}", file=sys.stderr)
+        return
+    for path in report.write_run_figures(
+        out, [(f"cavity-{r.home}", cavity(r.home), r.trajectory) for r in runs]
+    ):
+        print(f"wrote {path}", file=sys.stderr)
+
+
+def _scene_and_trajectory(args: argparse.Namespace):
+    """The scene and the trajectory (``None`` when not given) named on the command line."""
+    from vofabrik.errors import InvalidInputError
+    from vofabrik.scene.file import load_scene
+    from vofabrik.trajectory import Trajectory
+
+    scene = load_scene(args.scene)
+    if getattr(args, "trajectory", None) is None:
+        return scene, None
+    traj = Trajectory.from_json(args.trajectory)
+    if tuple(traj.joint_names) != tuple(scene.robot.joint_names):
+        raise InvalidInputError(
+            "joint_names",
+            [*traj.joint_names[:3], "..."],
+            f"{args.trajectory} does not match the robot of {args.scene} "
+            f"({scene.robot.n_joints} joints: {scene.robot.joint_names[0]}, ...)",
+        )
+    return scene, traj
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    figures = _viz("figures")
+    scene, traj = _scene_and_trajectory(args)
+    if args.step is not None and traj is not None:
+        try:
+            figures.resolve_step(traj, args.step)
+        except IndexError as exc:
+            raise VofabrikError(f"--step={args.step}: {exc}") from None
+    if args.kind == "steps":
+        if traj is None:
+            raise VofabrikError("--kind=steps: needs a trajectory file")
+        fig = figures.plot_steps(traj, margin=scene.margin, step=args.step, dpi=args.dpi)
+    elif args.kind == "scene" or traj is None:
+        fig = figures.plot_trajectory(scene, traj, args.step, dpi=args.dpi)
+    else:
+        fig = figures.plot_overview(scene, traj, args.step, dpi=args.dpi)
+    print(f"wrote {figures.save(fig, args.output)}")
+    return EXIT_OK
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    animate = _viz("animate")
+    scene, traj = _scene_and_trajectory(args)
+    try:
+        w, h = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        raise VofabrikError(f"--size={args.size!r}: expected WIDTHxHEIGHT in pixels") from None
+    result = animate.animate(
+        scene,
+        traj,
+        args.output,
+        fps=args.fps,
+        stride=args.stride,
+        max_frames=args.max_frames,
+        steps=not args.no_steps,
+        size=(w, h),
+        progress=not args.quiet,
+    )
+    print(f"wrote {result.path}: {len(result.rows)} frames, {result.size[0]}x{result.size[1]}")
+    return EXIT_OK
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    viewer = _viz("viewer")
+    scene, traj = _scene_and_trajectory(args)
+
+    def ready(v) -> None:
+        print(f"vofabrik viewer: open {v.url} in a browser (Ctrl-C stops)", flush=True)
+
+    viewer.serve(scene, traj, host=args.host, port=args.port, ready=ready)
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -164,6 +272,36 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ex.add_argument("--no-check", action="store_true", help="skip the independent FCL check")
     ex.set_defaults(func=_cmd_experiment)
+    pt = sub.add_parser("plot", help="draw a scene and trajectory (PNG/SVG/PDF; extra viz)")
+    pt.add_argument("scene", help="scene YAML file, or a built-in scene name")
+    pt.add_argument("trajectory", nargs="?", help="trajectory file (default: draw the start)")
+    pt.add_argument("-o", "--output", required=True, help="image file to write")
+    pt.add_argument("--step", type=int, help="trajectory row to draw the arm at (default last)")
+    pt.add_argument(
+        "--kind",
+        choices=("overview", "scene", "steps"),
+        default="overview",
+        help="3D view beside the per-step plots (default), the 3D view only, or the plots only",
+    )
+    pt.add_argument("--dpi", type=float, default=100.0)
+    pt.set_defaults(func=_cmd_plot)
+    an = sub.add_parser("animate", help="animate a trajectory to GIF or MP4 (extra viz)")
+    an.add_argument("scene")
+    an.add_argument("trajectory")
+    an.add_argument("-o", "--output", required=True, help="animation file: .gif or .mp4")
+    an.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
+    an.add_argument("--stride", type=int, default=1, help="show every N-th row (default 1)")
+    an.add_argument("--max-frames", type=int, help="thin the rows evenly to at most N frames")
+    an.add_argument("--size", default="960x480", help="frame size WIDTHxHEIGHT [px]")
+    an.add_argument("--no-steps", action="store_true", help="the 3D view only")
+    an.add_argument("--quiet", action="store_true", help="no progress bar")
+    an.set_defaults(func=_cmd_animate)
+    vw = sub.add_parser("view", help="serve the interactive 3D viewer (extra viz)")
+    vw.add_argument("scene")
+    vw.add_argument("trajectory", nargs="?", help="trajectory file (default: plan from the page)")
+    vw.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any free)")
+    vw.add_argument("--host", default="127.0.0.1", help="address (default 127.0.0.1)")
+    vw.set_defaults(func=_cmd_view)
     return p
 
 

@@ -1,0 +1,493 @@
+"""The browser viewer: a 3D view of the arm, obstacles and goals, served by viser.
+
+``vofabrik view SCENE.yaml [TRAJ.json] [--port N]`` (or :func:`serve`) opens a page with
+
+* the arm at the shown trajectory row, the obstacles (moving ones where they are at that time),
+  the goals (coloured by status) and the tip's path;
+* a timeline slider to scrub the trajectory, Play / Pause buttons and a playback speed;
+* the figures of the shown step (time, goal, status, clearance, step time, joint displacement,
+  iterations, residual) and the per-step plots with a cursor at the step;
+* a drag handle on each goal and a **Re-plan** button that plans the scene with the moved goals
+  (optionally from the shown configuration) with :func:`vofabrik.plan`.
+
+viser serves its web client from its own package (bundled), so the page fetches nothing from
+the internet.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from vofabrik.errors import VofabrikError
+from vofabrik.scene.scene import Scene
+from vofabrik.trajectory import StepStatus, Trajectory
+from vofabrik.viz import figures, shapes
+
+Planner = Callable[[Scene], Trajectory]
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """The figures of one trajectory row, as the viewer shows them.
+
+    Attributes:
+        row: Row of the trajectory (0 is the start).
+        rows: Number of rows.
+        time: Time from the start [s].
+        tip: Tip position [m], ``(3,)``.
+        goal: Goal being approached in the step that ended at this row (``None`` at row 0).
+        status: What that step did (``None`` at row 0).
+        clearance: Its smallest clearance [m].
+        compute_time: Its wall time [s].
+        joint_displacement: Its largest absolute joint change [rad].
+        iterations: Its FABRIK iterations.
+        residual: Its tip distance to the step's target [m].
+    """
+
+    row: int
+    rows: int
+    time: float
+    tip: np.ndarray
+    goal: int | None = None
+    status: StepStatus | None = None
+    clearance: float = float("nan")
+    compute_time: float = float("nan")
+    joint_displacement: float = float("nan")
+    iterations: int = 0
+    residual: float = float("nan")
+
+
+def step_info(scene: Scene, trajectory: Trajectory, row: int) -> StepInfo:
+    """The figures shown for ``row`` of ``trajectory`` (the step that ends at that row)."""
+    r = figures.resolve_step(trajectory, row)
+    tip = scene.robot.tip(trajectory.positions[r])
+    base = StepInfo(r, len(trajectory.positions), float(trajectory.times[r]), tip)
+    if r == 0 or len(trajectory.steps) < r:
+        return base
+    s = trajectory.steps[r - 1]
+    return dataclasses.replace(
+        base,
+        goal=s.goal,
+        status=s.status,
+        clearance=s.clearance,
+        compute_time=s.compute_time,
+        joint_displacement=s.joint_displacement,
+        iterations=s.iterations,
+        residual=s.residual,
+    )
+
+
+def step_markdown(info: StepInfo, trajectory: Trajectory | None = None) -> str:
+    """The shown step's figures as a Markdown table."""
+    tip = ", ".join(f"{v:+.3f}" for v in info.tip)
+    rows = [
+        ("row", f"{info.row} of {info.rows - 1}"),
+        ("time", f"{info.time:.2f} s"),
+        ("tip", f"[{tip}] m"),
+    ]
+    if info.status is not None:
+        rows += [
+            ("goal", str(info.goal)),
+            ("step", info.status.value),
+            ("clearance", f"{info.clearance * 1e3:.1f} mm"),
+            ("step time", f"{info.compute_time * 1e3:.1f} ms"),
+            ("max joint change", f"{info.joint_displacement:.4f} rad"),
+            ("iterations", str(info.iterations)),
+            ("residual", f"{info.residual * 1e3:.2f} mm"),
+        ]
+    text = "| | |\n|---|---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows)
+    if trajectory is not None and trajectory.goals:
+        goals = ", ".join(f"{i}: {g.status.value}" for i, g in enumerate(trajectory.goals))
+        text += f"\n\n**goals** {goals}"
+    return text
+
+
+def _start_only(scene: Scene) -> Trajectory:
+    """A one-row trajectory holding the scene's start (shown before anything is planned)."""
+    return Trajectory(scene.robot.joint_names, scene.start[None, :], np.zeros(1))
+
+
+class StepPlot:
+    """The per-step plots as an RGB image, with a cursor that moves to the shown step."""
+
+    def __init__(self, trajectory: Trajectory, margin: float, size: tuple[int, int] = (400, 360)):
+        dpi = 80.0
+        self.figure = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
+        self.canvas = FigureCanvasAgg(self.figure)
+        self.trajectory = trajectory
+        axes = list(self.figure.subplots(3, 1, sharex=True))
+        if trajectory.steps:
+            figures.draw_steps(axes, trajectory, margin=margin, step=0)
+        else:
+            for ax in axes:
+                ax.text(0.5, 0.5, "no steps planned yet", ha="center", va="center", fontsize=8)
+        self.figure.tight_layout(pad=0.4)
+        self.cursors = [
+            a for a in figures.find(self.figure, "") if (a.get_gid() or "").endswith(":cursor")
+        ]
+
+    def image(self, row: int) -> np.ndarray:
+        """The plots with the cursor at ``row``: RGB ``(height, width, 3)`` uint8."""
+        t = float(self.trajectory.times[figures.resolve_step(self.trajectory, row)])
+        for c in self.cursors:
+            c.set_xdata([t, t])  # type: ignore[attr-defined]
+        self.canvas.draw()
+        return np.array(np.asarray(self.canvas.buffer_rgba())[:, :, :3])
+
+
+class Viewer:
+    """A viser server showing a scene and its trajectory.
+
+    Args:
+        scene: The scene (its goals can be dragged in the page).
+        trajectory: A planned trajectory of the scene; ``None`` shows the start until re-planned.
+        host, port: Where to serve (``port=0`` picks a free port).
+        planner: Planning function for the Re-plan button (default :func:`vofabrik.plan`).
+        verbose: Let viser print its own messages.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        trajectory: Trajectory | None = None,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        planner: Planner | None = None,
+        verbose: bool = False,
+    ) -> None:
+        if planner is None:
+            from vofabrik.planner import plan
+
+            planner = plan
+        self.scene = scene
+        self.planner = planner
+        self.planned = trajectory is not None
+        self.trajectory = trajectory if trajectory is not None else _start_only(scene)
+        self._lock = threading.RLock()
+        self._row = 0
+        self._playing = threading.Event()
+        self._stop = threading.Event()
+        self._goals = np.array(scene.goals, dtype=np.float64)
+        self.replans = 0
+        self.last_error: str | None = None
+        self.server = viser.ViserServer(
+            host=host, port=_free_port(host) if port == 0 else port, verbose=verbose
+        )
+        self.server.gui.configure_theme(
+            control_width="large", show_logo=False, show_share_button=False
+        )
+        self._build_scene()
+        self._build_gui()
+        self._load(self.trajectory)
+        self._player = threading.Thread(
+            target=self._play_loop, name="vofabrik-viewer-play", daemon=True
+        )
+        self._player.start()
+
+    # ---- public ----------------------------------------------------------------------------
+
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        if host in ("0.0.0.0", "::", ""):
+            host = "127.0.0.1"
+        return f"http://{host}:{self.server.get_port()}/"
+
+    @property
+    def row(self) -> int:
+        """The trajectory row shown."""
+        return self._row
+
+    @property
+    def goals(self) -> np.ndarray:
+        """The goals as they are now (after any dragging) [m], ``(k, 3)``."""
+        return self._goals.copy()
+
+    def show(self, row: int) -> None:
+        """Show trajectory row ``row`` (clipped to the trajectory) and move the slider to it."""
+        with self._lock:
+            r = int(np.clip(int(row), 0, len(self.trajectory.positions) - 1))
+            if r == self._row:
+                return
+            self._row = r
+            self._draw_row(r)
+            if int(self.slider.value) != r:
+                self.slider.value = r  # type: ignore[misc]  # calls back into show(), which returns at once
+
+    def move_goal(self, index: int, position: np.ndarray) -> None:
+        """Move goal ``index`` to ``position`` ``(3,)`` [m], as dragging its handle does."""
+        p = np.asarray(position, dtype=np.float64).reshape(3)
+        self._goals[index] = p
+        self.goal_controls[index].position = p
+        self._goal_moved()
+
+    def replan_scene(self) -> Scene:
+        """The scene the Re-plan button plans: the moved goals, and the shown configuration as the
+        start when "start from the shown step" is ticked."""
+        start = self.trajectory.positions[self._row] if self.from_shown.value else self.scene.start
+        return dataclasses.replace(self.scene, goals=self.goals, start=np.array(start))
+
+    def replan(self) -> Trajectory:
+        """Plan :meth:`replan_scene` now (blocking) and show the new trajectory."""
+        scene = self.replan_scene()
+        self._set_status("planning ...")
+        self.replan_button.disabled = True
+        try:
+            traj = self.planner(scene)
+        except VofabrikError as exc:
+            self.last_error = str(exc)
+            self._set_status(f"could not plan: {exc}")
+            raise
+        finally:
+            self.replan_button.disabled = False
+        with self._lock:
+            self.scene = scene
+            self.planned = True
+            self.replans += 1
+            self._load(traj)
+        reached = sum(g.status.value == "reached" for g in traj.goals)
+        self._set_status(
+            f"re-planned: {len(traj.steps)} steps, {reached}/{len(traj.goals)} goals reached"
+        )
+        return traj
+
+    def play(self) -> None:
+        self._playing.set()
+
+    def pause(self) -> None:
+        self._playing.clear()
+
+    @property
+    def playing(self) -> bool:
+        return self._playing.is_set()
+
+    def close(self) -> None:
+        """Stop playback and the server."""
+        self._stop.set()
+        self._playing.clear()
+        self._player.join(timeout=2.0)
+        self.server.stop()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ---- scene -----------------------------------------------------------------------------
+
+    def _build_scene(self) -> None:
+        sc = self.server.scene
+        lo, hi = shapes.scene_bounds(self.scene, self.trajectory)
+        centre = (lo + hi) / 2.0
+        size = float(np.max(hi - lo))
+        sc.set_up_direction("+z")
+        sc.add_grid(
+            "/grid",
+            width=2 * size,
+            height=2 * size,
+            cell_size=0.1,
+            section_size=0.5,
+            position=(centre[0], centre[1], lo[2] - 0.02),
+        )
+        self.server.initial_camera.position = tuple(centre + size * np.array([-0.35, -0.9, 0.55]))
+        self.server.initial_camera.look_at = tuple(centre)
+        self.obstacle_handles: list[viser.MeshHandle | viser.PointCloudHandle] = []
+        self.obstacle_shapes = shapes.scene_shapes(self.scene)
+        for s in self.obstacle_shapes:
+            name = f"/obstacles/{s.index}"
+            if len(s.faces):
+                h: viser.MeshHandle | viser.PointCloudHandle = sc.add_mesh_simple(
+                    name,
+                    s.vertices.astype(np.float32),
+                    s.faces.astype(np.uint32),
+                    color=shapes.OBSTACLE_RGB,
+                    opacity=0.35,
+                    side="double",
+                    flat_shading=s.kind == "box",
+                )
+            else:
+                h = sc.add_point_cloud(
+                    name,
+                    s.vertices.astype(np.float32),
+                    colors=shapes.OBSTACLE_RGB,
+                    point_size=max(0.01, 2 * s.point_radius),
+                )
+            self.obstacle_handles.append(h)
+        pose = shapes.arm_pose(self.scene.robot, self.scene.start)
+        self.link_handles: list[viser.MeshHandle] = []
+        for i in range(pose.n_links):
+            length = float(np.linalg.norm(pose.b[i] - pose.a[i]))
+            v, f = shapes.capsule_mesh(length, float(pose.radius[i]), segments=20, rings=4)
+            self.link_handles.append(
+                sc.add_mesh_simple(
+                    f"/arm/link_{i}",
+                    v.astype(np.float32),
+                    f.astype(np.uint32),
+                    color=shapes.ARM_RGB,
+                )
+            )
+        self.goal_controls: list[viser.TransformControlsHandle] = []
+        self.goal_markers: list[viser.IcosphereHandle] = []
+        for i, g in enumerate(self._goals):
+            ctl = sc.add_transform_controls(
+                f"/goals/{i}", scale=0.25, disable_rotations=True, position=tuple(g)
+            )
+            marker = sc.add_icosphere(
+                f"/goals/{i}/marker", radius=0.03, color=shapes.GOAL_RGB[None]
+            )
+            sc.add_label(f"/goals/{i}/label", f"goal {i}", position=(0.0, 0.0, 0.06))
+            ctl.on_update(self._goal_dragged(i))
+            self.goal_controls.append(ctl)
+            self.goal_markers.append(marker)
+        self.tip_path_handle: viser.LineSegmentsHandle | None = None
+
+    def _goal_dragged(self, index: int) -> Callable[[viser.TransformControlsEvent], None]:
+        def on_drag(event: viser.TransformControlsEvent) -> None:
+            self._goals[index] = np.asarray(event.target.position, dtype=np.float64)
+            self._goal_moved()
+
+        return on_drag
+
+    def _goal_moved(self) -> None:
+        moved = np.flatnonzero(np.any(np.abs(self._goals - self.scene.goals) > 1e-9, axis=1))
+        if len(moved):
+            self._set_status(f"goals {', '.join(map(str, moved))} moved: press Re-plan")
+
+    def _draw_tip_path(self) -> None:
+        if self.tip_path_handle is not None:
+            self.tip_path_handle.remove()
+            self.tip_path_handle = None
+        tip = shapes.tip_path(self.scene.robot, self.trajectory.positions)
+        if len(tip) >= 2:
+            segs = np.stack([tip[:-1], tip[1:]], axis=1).astype(np.float32)
+            self.tip_path_handle = self.server.scene.add_line_segments(
+                "/tip_path",
+                segs,
+                colors=shapes.TIP_PATH_RGB,
+                thickness=2.0,
+                thickness_units="screen",
+            )
+
+    def _draw_row(self, row: int) -> None:
+        tr = self.trajectory
+        pose = shapes.arm_pose(self.scene.robot, tr.positions[row])
+        t = float(tr.times[row])
+        with self.server.atomic():
+            for i, h in enumerate(self.link_handles):
+                h.position = pose.a[i]
+                h.wxyz = shapes.quaternion_wxyz(shapes.rotation_z_to(pose.b[i] - pose.a[i]))
+            for s, oh in zip(self.obstacle_shapes, self.obstacle_handles):
+                if s.moving:
+                    oh.position = t * s.velocity
+            self.step_text.content = step_markdown(
+                step_info(self.scene, tr, row), tr if self.planned else None
+            )
+            self.step_image.image = self.step_plot.image(row)
+
+    # ---- GUI -------------------------------------------------------------------------------
+
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        gui.add_markdown(f"**vofabrik** · {self.scene.name} · {self.scene.robot.name}")
+        with gui.add_folder("Timeline"):
+            self.slider = gui.add_slider("step", min=0, max=1, step=1, initial_value=0)
+            self.play_button = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
+            self.pause_button = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            self.speed = gui.add_slider("speed", min=0.25, max=8.0, step=0.25, initial_value=1.0)
+        with gui.add_folder("Step"):
+            self.step_text = gui.add_markdown("")
+            self.step_image = gui.add_image(
+                np.full((360, 400, 3), 255, dtype=np.uint8), label="per step", format="png"
+            )
+        with gui.add_folder("Goals"):
+            gui.add_markdown("Drag a goal's handle, then re-plan.")
+            self.from_shown = gui.add_checkbox("start from the shown step", False)
+            self.replan_button = gui.add_button("Re-plan", icon=viser.Icon.REFRESH)
+            self.status = gui.add_markdown("")
+
+        self.slider.on_update(lambda _: self.show(int(self.slider.value)))
+        self.play_button.on_click(lambda _: self._on_play())
+        self.pause_button.on_click(lambda _: self.pause())
+        self.replan_button.on_click(lambda _: self._on_replan())
+
+    def _on_play(self) -> None:
+        if self._row >= len(self.trajectory.positions) - 1:
+            self.show(0)
+        self.play()
+
+    def _on_replan(self) -> None:
+        try:
+            self.replan()
+        except VofabrikError:
+            pass  # shown in the status line
+
+    def _set_status(self, text: str) -> None:
+        self.status.content = text
+
+    def _load(self, trajectory: Trajectory) -> None:
+        with self._lock:
+            self.trajectory = trajectory
+            k = len(trajectory.positions)
+            self.step_plot = StepPlot(trajectory, self.scene.margin)
+            with self.server.atomic():
+                self.slider.max = max(1, k - 1)
+                self.slider.disabled = k < 2
+                statuses = shapes.goal_statuses(self.scene, trajectory if self.planned else None)
+                for marker, st in zip(self.goal_markers, statuses):
+                    marker.color = shapes.GOAL_RGB[st]
+            self._draw_tip_path()
+            self._row = -1
+            self.show(0)
+
+    def _play_loop(self) -> None:
+        while not self._stop.is_set():
+            if not self._playing.wait(timeout=0.1):
+                continue
+            tr = self.trajectory
+            dt = float(np.median(np.diff(tr.times))) if len(tr.times) > 1 else 0.2
+            time.sleep(max(0.02, dt / float(self.speed.value)))
+            if not self._playing.is_set():
+                continue
+            nxt = self._row + 1
+            if nxt >= len(tr.positions):
+                self.pause()
+                continue
+            self.show(nxt)
+
+
+def _free_port(host: str) -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host if host not in ("", "0.0.0.0") else "127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def serve(
+    scene: Scene,
+    trajectory: Trajectory | None = None,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    ready: Callable[[Viewer], None] | None = None,
+) -> None:
+    """Serve the viewer until interrupted (Ctrl-C); ``ready`` is called once it is up."""
+    viewer = Viewer(scene, trajectory, host=host, port=port)
+    try:
+        if ready is not None:
+            ready(viewer)
+        while True:
+            time.sleep(3600)
+    finally:
+        viewer.close()
