@@ -213,7 +213,7 @@ def draw_scene(
         scene: The scene.
         trajectory: Its planned trajectory, or ``None`` to draw the start configuration.
         step: Row of ``trajectory`` to draw the arm at (default: the last).
-        ghosts: Number of faded earlier poses drawn between the start and ``step``.
+        ghosts: Number of faded earlier poses: the start, then evenly spaced up to ``step``.
         bounds: Axis limits ``(lo, hi)`` [m]; default :func:`vofabrik.viz.shapes.scene_bounds`.
         zoom: Magnification of the 3D box within the axes.
     """
@@ -224,7 +224,7 @@ def draw_scene(
     obstacles = draw_obstacles(ax, scene, t)
     ghost_lines: list[Artist] = []
     if trajectory is not None and ghosts > 0 and s > 0:
-        rows = np.unique(np.linspace(0, s, ghosts + 2).astype(int)[:-1])
+        rows = np.unique(np.linspace(0, s, ghosts + 1).astype(int)[:-1])
         for j, r in enumerate(rows):
             lines, _ = draw_arm(
                 ax,
@@ -332,6 +332,8 @@ def draw_steps(
     if margin is not None:
         axes[0].axhline(margin, color="tab:red", lw=0.8, ls="--", label=f"margin {margin} m")
         axes[0].legend(fontsize=7, loc="upper right")
+    for ax in (axes[0], axes[2]):
+        ax.ticklabel_format(axis="y", useOffset=False)
     if len(t) and np.all(d["compute_time"] > 0):
         axes[1].set_yscale("log")
     axes[-1].set_xlabel("time [s]", fontsize=8)
@@ -384,8 +386,11 @@ def plot_overview(
     return fig
 
 
-def find(fig: Figure, prefix: str) -> list[Artist]:
-    """Every artist of ``fig`` whose ``gid`` starts with ``prefix`` (e.g. ``"link:"``)."""
+def find(fig: Figure, prefix: str, *, exact: bool = False) -> list[Artist]:
+    """Every artist of ``fig`` whose ``gid`` starts with ``prefix`` (e.g. ``"link:"``), or equals
+    it when ``exact``."""
+    if exact:
+        return [a for a in fig.findobj() if a.get_gid() == prefix]
     return [a for a in fig.findobj() if (a.get_gid() or "").startswith(prefix)]
 
 

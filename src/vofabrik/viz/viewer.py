@@ -119,7 +119,7 @@ def _start_only(scene: Scene) -> Trajectory:
 class StepPlot:
     """The per-step plots as an RGB image, with a cursor that moves to the shown step."""
 
-    def __init__(self, trajectory: Trajectory, margin: float, size: tuple[int, int] = (400, 360)):
+    def __init__(self, trajectory: Trajectory, margin: float, size: tuple[int, int] = (400, 300)):
         dpi = 80.0
         self.figure = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.figure)
@@ -129,7 +129,9 @@ class StepPlot:
             figures.draw_steps(axes, trajectory, margin=margin, step=0)
         else:
             for ax in axes:
-                ax.text(0.5, 0.5, "no steps planned yet", ha="center", va="center", fontsize=8)
+                ax.text(0.5, 0.5, "no per-step records", ha="center", va="center", fontsize=8)
+                ax.set_xticks([])
+                ax.set_yticks([])
         self.figure.tight_layout(pad=0.4)
         self.cursors = [
             a for a in figures.find(self.figure, "") if (a.get_gid() or "").endswith(":cursor")
@@ -300,7 +302,7 @@ class Viewer:
             section_size=0.5,
             position=(centre[0], centre[1], lo[2] - 0.02),
         )
-        self.server.initial_camera.position = tuple(centre + size * np.array([-0.35, -0.9, 0.55]))
+        self.server.initial_camera.position = tuple(centre + size * np.array([-0.45, -1.1, 0.75]))
         self.server.initial_camera.look_at = tuple(centre)
         self.obstacle_handles: list[viser.MeshHandle | viser.PointCloudHandle] = []
         self.obstacle_shapes = shapes.scene_shapes(self.scene)
@@ -408,7 +410,7 @@ class Viewer:
         with gui.add_folder("Step"):
             self.step_text = gui.add_markdown("")
             self.step_image = gui.add_image(
-                np.full((360, 400, 3), 255, dtype=np.uint8), label="per step", format="png"
+                np.full((300, 400, 3), 255, dtype=np.uint8), label="per step", format="png"
             )
         with gui.add_folder("Goals"):
             gui.add_markdown("Drag a goal's handle, then re-plan.")
