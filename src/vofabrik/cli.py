@@ -240,7 +240,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     def ready(v) -> None:
         print(f"vofabrik viewer: open {v.url} in a browser (Ctrl-C stops)", flush=True)
 
-    viewer.serve(scene, traj, host=args.host, port=args.port, ready=ready)
+    viewer.serve(scene, traj, host=args.host, port=args.port, light=args.light, ready=ready)
     return EXIT_OK
 
 
@@ -301,6 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
     vw.add_argument("trajectory", nargs="?", help="trajectory file (default: plan from the page)")
     vw.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any free)")
     vw.add_argument("--host", default="127.0.0.1", help="address (default 127.0.0.1)")
+    vw.add_argument(
+        "--light", action="store_true", help="plain lighting (fast in software-rendered browsers)"
+    )
     vw.set_defaults(func=_cmd_view)
     return p
 

@@ -332,8 +332,13 @@ def draw_steps(
     if margin is not None:
         axes[0].axhline(margin, color="tab:red", lw=0.8, ls="--", label=f"margin {margin} m")
         axes[0].legend(fontsize=7, loc="upper right")
-    for ax in (axes[0], axes[2]):
+    for ax, (_, y, _) in zip((axes[0], axes[2]), (specs[0], specs[2])):
         ax.ticklabel_format(axis="y", useOffset=False)
+        finite = y[np.isfinite(y)]
+        if len(finite) and np.ptp(finite) <= 1e-9 * max(1.0, float(np.max(np.abs(finite)))):
+            mid = float(finite[0])  # a flat series: show it mid-axis with readable ticks
+            half = max(abs(mid) * 0.5, 1e-3)
+            ax.set_ylim(mid - half, mid + half)
     if len(t) and np.all(d["compute_time"] > 0):
         axes[1].set_yscale("log")
     axes[-1].set_xlabel("time [s]", fontsize=8)

@@ -97,7 +97,7 @@ def step_markdown(info: StepInfo, trajectory: Trajectory | None = None) -> str:
     if info.status is not None:
         rows += [
             ("goal", str(info.goal)),
-            ("step", info.status.value),
+            ("step status", info.status.value),
             ("clearance", f"{info.clearance * 1e3:.1f} mm"),
             ("step time", f"{info.compute_time * 1e3:.1f} ms"),
             ("max joint change", f"{info.joint_displacement:.4f} rad"),
@@ -154,6 +154,8 @@ class Viewer:
         trajectory: A planned trajectory of the scene; ``None`` shows the start until re-planned.
         host, port: Where to serve (``port=0`` picks a free port).
         planner: Planning function for the Re-plan button (default :func:`vofabrik.plan`).
+        light: Plain lighting: no environment map, no shadows. Much faster where the browser
+            renders WebGL in software (a headless or GPU-less machine).
         verbose: Let viser print its own messages.
     """
 
@@ -165,6 +167,7 @@ class Viewer:
         host: str = "127.0.0.1",
         port: int = 8080,
         planner: Planner | None = None,
+        light: bool = False,
         verbose: bool = False,
     ) -> None:
         if planner is None:
@@ -185,6 +188,9 @@ class Viewer:
         self.server = viser.ViserServer(
             host=host, port=_free_port(host) if port == 0 else port, verbose=verbose
         )
+        if light:
+            self.server.scene.configure_default_lights(cast_shadow=False)
+            self.server.scene.configure_environment_map(None)
         self.server.gui.configure_theme(
             control_width="large", show_logo=False, show_share_button=False
         )
@@ -482,10 +488,11 @@ def serve(
     *,
     host: str = "127.0.0.1",
     port: int = 8080,
+    light: bool = False,
     ready: Callable[[Viewer], None] | None = None,
 ) -> None:
     """Serve the viewer until interrupted (Ctrl-C); ``ready`` is called once it is up."""
-    viewer = Viewer(scene, trajectory, host=host, port=port)
+    viewer = Viewer(scene, trajectory, host=host, port=port, light=light)
     try:
         if ready is not None:
             ready(viewer)

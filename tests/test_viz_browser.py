@@ -1,0 +1,135 @@
+"""The viewer as a person uses it: the page in headless Chromium, offline, scrubbed with the slider.
+
+Needs Debian's ``chromium`` (``apt-get install chromium``; ``.ci/run`` installs it) and the
+``playwright`` package, which drives the system browser (no browser is downloaded). Without them
+the test skips, unless ``VOFABRIK_REQUIRE_BROWSER=1`` (set by ``.ci/run`` once Chromium is
+installed), when it fails instead.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("viser")
+pytest.importorskip("matplotlib")
+
+from PIL import Image
+
+from viz_helpers import arm_pixels, mixed_scene, sweep
+from vofabrik.viz import viewer
+
+REQUIRED = os.environ.get("VOFABRIK_REQUIRE_BROWSER") == "1"
+
+
+def _chromium() -> str | None:
+    for name in (os.environ.get("VOFABRIK_CHROMIUM"), "chromium", "chromium-browser"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def _missing(reason: str):
+    if REQUIRED:
+        pytest.fail(f"{reason} (VOFABRIK_REQUIRE_BROWSER=1)")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _missing("playwright is not installed (pip install playwright)")
+    exe = _chromium()
+    if exe is None:
+        _missing("no chromium executable: apt-get install chromium")
+    with sync_playwright() as p:
+        b = p.chromium.launch(
+            executable_path=exe,
+            headless=True,
+            args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+        )
+        yield b
+        b.close()
+
+
+def _shot(page) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+
+
+def _wait(cond, timeout: float = 30.0, every: float = 0.2) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(every)
+    return bool(cond())
+
+
+def test_page_shows_the_arm_and_the_slider_scrubs_it(browser, tmp_path):
+    scene = mixed_scene()
+    traj = sweep(scene)
+    replanned = []
+
+    def planner(s):
+        replanned.append(s)
+        return sweep(s, rows=6)
+
+    # plain lighting: the environment map takes ~10 s to prepare in software-rendered WebGL
+    v = viewer.Viewer(scene, traj, port=0, planner=planner, light=True)
+    page = browser.new_page(viewport={"width": 1100, "height": 700})
+    outside: list[str] = []
+    local = v.url.rstrip("/").replace("http://", "")
+
+    def route(r):
+        url = r.request.url
+        if url.split("://", 1)[-1].startswith(local) or url.startswith(("data:", "blob:")):
+            r.continue_()
+        else:  # the page must not fetch anything from elsewhere
+            outside.append(url)
+            r.abort()
+
+    page.route("**/*", route)
+    try:
+        page.goto(v.url)
+        page.get_by_text("Timeline").wait_for(timeout=30_000)
+        assert _wait(lambda: arm_pixels(_shot(page)).sum() > 400), "no arm on the page"
+        time.sleep(0.5)  # let the frame settle
+        first = _shot(page)
+        Image.fromarray(first).save(tmp_path / "first.png")
+        assert (first.min(axis=2) < 240).mean() > 0.05  # not a blank page
+        page.get_by_text("0 of 11").wait_for(timeout=10_000)
+
+        # scrub: focus the step slider and press End, as a keyboard user would
+        slider = page.get_by_role("slider").first
+        slider.focus()
+        page.keyboard.press("End")
+        assert _wait(lambda: v.row == 11), f"the server shows row {v.row}"
+        page.get_by_text("11 of 11").wait_for(timeout=10_000)
+        time.sleep(0.5)
+        last = _shot(page)
+        Image.fromarray(last).save(tmp_path / "last.png")
+        assert np.abs(first.astype(int) - last.astype(int)).sum(axis=2).astype(bool).mean() > 0.005
+        # the arm moved on screen (the panel on the right stays out of the comparison)
+        view = slice(0, 680)
+        a0, a1 = arm_pixels(first[:, view]), arm_pixels(last[:, view])
+        assert a0.sum() > 400 and a1.sum() > 400
+        shift = np.linalg.norm(np.argwhere(a0).mean(axis=0) - np.argwhere(a1).mean(axis=0))
+        assert shift > 3, "the arm did not move on screen"
+
+        # the Re-plan button plans the scene (here with a stand-in planner) and shows the result
+        page.get_by_role("button", name="Re-plan").click()
+        assert _wait(lambda: v.replans == 1)
+        page.get_by_text("re-planned: 5 steps").wait_for(timeout=10_000)
+        assert len(replanned) == 1
+        page.get_by_text("0 of 5").wait_for(timeout=10_000)
+    finally:
+        page.close()
+        v.close()
+    assert outside == []
