@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from vofabrik.errors import VofabrikError
+from vofabrik.errors import InvalidInputError, VofabrikError
 from vofabrik.scene.obstacles import Box, Capsule, Mesh, Obstacle, PointCloud, Sphere
 from vofabrik.scene.scene import Scene
 from vofabrik.trajectory import GoalStatus, Trajectory
@@ -253,6 +253,10 @@ def check(
         reach: Pairs whose bounding spheres are farther apart than ``margin + reach`` [m] are
             clear by more than the margin and skipped.
     """
+    if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
+        raise InvalidInputError("resolution", resolution, "must be finite and > 0")
+    if not (np.isfinite(reach) and reach >= 0):
+        raise InvalidInputError("reach", reach, "must be finite and >= 0")
     coal, pin = _import()
     robot = scene.robot
     res = resolution if resolution is not None else (scene.margin / 4.0 or 0.001)

@@ -207,8 +207,17 @@ class Robot:
         Returns:
             ``(n + 1, 3)``, or ``(m, n + 1, 3)`` for a batch.
         """
-        qa = np.ascontiguousarray(q, dtype=np.float64)
+        try:
+            qa = np.ascontiguousarray(q, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InvalidInputError("q", q, "not an array of numbers") from None
         if qa.ndim == 2:
+            if qa.shape[1] != self.n_joints:
+                raise InvalidInputError(
+                    "q", q, f"expected shape (m, {self.n_joints}), got {qa.shape}"
+                )
+            if not np.all(np.isfinite(qa)):
+                raise InvalidInputError("q", q, "must be finite")
             return kinematics.points_batch(self.origins, self.axes, qa)
         return kinematics.points(self.origins, self.axes, self.validate_q(qa, check_limits=False))
 

@@ -240,6 +240,18 @@ def _obstacle(r: _Reader, i: int, item: object) -> Obstacle:
         raise r.fail(f"{f}.file", str(path), f"cannot read mesh: {exc}") from None
 
 
+def _checked_obstacle(r: _Reader, i: int, item: object) -> Obstacle:
+    """:func:`_obstacle`, with the shape's own checks (e.g. the cover's size) named by field."""
+    try:
+        return _obstacle(r, i, item)
+    except SceneFileError:
+        raise
+    except InvalidInputError as exc:
+        raise r.fail(
+            f"obstacles[{i}].{exc.field}", exc.value, str(exc).split(": ", 1)[-1]
+        ) from None
+
+
 def scene_from_dict(data: object, source: str = "<dict>", base_dir: Path | None = None) -> Scene:
     """Build a :class:`Scene` from parsed YAML; raises :class:`SceneFileError` naming the field."""
     r = _Reader(source, base_dir)
@@ -251,7 +263,7 @@ def scene_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
     raw_obs = data.get("obstacles", []) or []
     if not isinstance(raw_obs, list):
         raise r.fail("obstacles", raw_obs, "expected a list")
-    obstacles = tuple(_obstacle(r, i, item) for i, item in enumerate(raw_obs))
+    obstacles = tuple(_checked_obstacle(r, i, item) for i, item in enumerate(raw_obs))
     raw_goals = data.get("goals")
     if not isinstance(raw_goals, list) or not raw_goals:
         raise r.fail("goals", raw_goals, "expected a non-empty list of [x, y, z]")

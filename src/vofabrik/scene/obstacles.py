@@ -8,18 +8,51 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from vofabrik.errors import InvalidInputError
 from vofabrik.geometry.cover import box_spheres, rpy_matrix, segment_spheres, voxel_spheres
 
 #: Default largest cell of a sphere cover [m].
 DEFAULT_CELL = 0.05
+#: Most spheres one obstacle's cover may need (a finer cell or a bigger shape is refused, rather
+#: than allocating without bound).
+MAX_COVER = 1_000_000
 
 
-def _ro(a: object, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    out: np.ndarray = np.array(a, dtype=np.float64)
-    if shape is not None:
-        out = out.reshape(shape)
+def _ro(a: object, shape: tuple[int, ...] | None = None, name: str = "value") -> np.ndarray:
+    try:
+        out: np.ndarray = np.array(a, dtype=np.float64)
+        if shape is not None:
+            out = out.reshape(shape)
+    except (TypeError, ValueError):
+        want = "numbers" if shape is None else f"shape {shape}"
+        raise InvalidInputError(name, a, f"expected {want}") from None
+    if not np.all(np.isfinite(out)):
+        raise InvalidInputError(name, a, "must be finite")
     out.setflags(write=False)
     return out
+
+
+def _size(name: str, value: object, *, positive: bool = False) -> float:
+    """A finite length >= 0 (> 0 when ``positive``)."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "expected a number") from None
+    if not np.isfinite(v) or v < 0 or (positive and v == 0):
+        raise InvalidInputError(
+            name, value, "must be finite and " + ("> 0" if positive else ">= 0")
+        )
+    return v
+
+
+def _cover_limit(name: str, value: object, count: float) -> None:
+    if not count <= MAX_COVER:
+        raise InvalidInputError(
+            name,
+            value,
+            f"the sphere cover would need about {count:.3g} spheres (at most {MAX_COVER}); "
+            "use a coarser cell / voxel or split the shape",
+        )
 
 
 class Obstacle:
@@ -46,8 +79,9 @@ class Sphere(Obstacle):
     kind: ClassVar[str] = "sphere"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "center", _ro(self.center, (3,)))
-        object.__setattr__(self, "speed", _ro(self.speed, (3,)))
+        object.__setattr__(self, "center", _ro(self.center, (3,), "center"))
+        object.__setattr__(self, "radius", _size("radius", self.radius))
+        object.__setattr__(self, "speed", _ro(self.speed, (3,), "velocity"))
 
     @property
     def velocity(self) -> np.ndarray:
@@ -69,7 +103,12 @@ class Box(Obstacle):
 
     def __post_init__(self) -> None:
         for name in ("center", "size", "rpy"):
-            object.__setattr__(self, name, _ro(getattr(self, name), (3,)))
+            object.__setattr__(self, name, _ro(getattr(self, name), (3,), name))
+        if np.any(self.size < 0):
+            raise InvalidInputError("size", self.size.tolist(), "sides must be >= 0")
+        object.__setattr__(self, "cell", _size("cell", self.cell, positive=True))
+        counts = np.maximum(1.0, np.ceil(self.size / self.cell))
+        _cover_limit("cell", self.cell, float(np.prod(counts)))
 
     @property
     def rotation(self) -> np.ndarray:
@@ -90,8 +129,11 @@ class Capsule(Obstacle):
     kind: ClassVar[str] = "capsule"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "a", _ro(self.a, (3,)))
-        object.__setattr__(self, "b", _ro(self.b, (3,)))
+        object.__setattr__(self, "a", _ro(self.a, (3,), "a"))
+        object.__setattr__(self, "b", _ro(self.b, (3,), "b"))
+        object.__setattr__(self, "radius", _size("radius", self.radius))
+        object.__setattr__(self, "cell", _size("cell", self.cell, positive=True))
+        _cover_limit("cell", self.cell, float(np.linalg.norm(self.b - self.a)) / self.cell + 1)
 
     def spheres(self) -> tuple[np.ndarray, np.ndarray]:
         return segment_spheres(self.a, self.b, self.radius, self.cell)
@@ -108,7 +150,13 @@ class PointCloud(Obstacle):
     kind: ClassVar[str] = "points"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "points", _ro(np.asarray(self.points).reshape(-1, 3)))
+        try:
+            pts = np.asarray(self.points, dtype=np.float64).reshape(-1, 3)
+        except (TypeError, ValueError):
+            raise InvalidInputError("points", self.points, "expected [[x, y, z], ...]") from None
+        object.__setattr__(self, "points", _ro(pts, None, "points"))
+        object.__setattr__(self, "radius", _size("radius", self.radius))
+        object.__setattr__(self, "voxel", _size("voxel", self.voxel, positive=True))
 
     def spheres(self) -> tuple[np.ndarray, np.ndarray]:
         return voxel_spheres(self.points, self.radius, self.voxel)
@@ -125,10 +173,26 @@ class Mesh(Obstacle):
     kind: ClassVar[str] = "mesh"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "vertices", _ro(np.asarray(self.vertices).reshape(-1, 3)))
-        faces = np.array(self.faces, dtype=np.int64).reshape(-1, 3)
+        try:
+            verts = np.asarray(self.vertices, dtype=np.float64).reshape(-1, 3)
+            faces = np.array(self.faces, dtype=np.int64).reshape(-1, 3)
+        except (TypeError, ValueError):
+            raise InvalidInputError(
+                "faces", self.faces, "expected (v, 3) and (f, 3) arrays"
+            ) from None
+        object.__setattr__(self, "vertices", _ro(verts, None, "vertices"))
+        if faces.size and (faces.min() < 0 or faces.max() >= len(verts)):
+            raise InvalidInputError(
+                "faces", int(faces.max()), f"index outside {len(verts)} vertices"
+            )
         faces.setflags(write=False)
         object.__setattr__(self, "faces", faces)
+        object.__setattr__(self, "voxel", _size("voxel", self.voxel, positive=True))
+        # spheres() samples about (k + 1)² / 2 points per triangle, k = longest side / (voxel / 2)
+        tri = self.vertices[faces]  # (f, 3, 3)
+        longest = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1, initial=0.0)
+        samples = float(np.sum((np.ceil(longest / (0.5 * self.voxel)) + 2.0) ** 2 / 2.0))
+        _cover_limit("voxel", self.voxel, samples / 10)
 
     @classmethod
     def from_file(

@@ -41,7 +41,10 @@ class SphereSet:
 
 
 def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    v = float(value)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "expected a number") from None
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         raise InvalidInputError(
             name, value, "must be finite and " + (">= 0" if allow_zero else "> 0")
@@ -84,7 +87,12 @@ class Scene:
         start = self.robot.validate_q(self.start, "start")
         start.setflags(write=False)
         object.__setattr__(self, "start", start)
-        goals = np.array(self.goals, dtype=np.float64)
+        try:
+            goals = np.array(self.goals, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InvalidInputError(
+                "goals", self.goals, "expected a list of [x, y, z] points"
+            ) from None
         if goals.ndim != 2 or goals.shape[1] != 3:
             raise InvalidInputError("goals", self.goals, "expected a list of [x, y, z] points")
         if not np.all(np.isfinite(goals)):
@@ -92,12 +100,23 @@ class Scene:
         goals.setflags(write=False)
         object.__setattr__(self, "goals", goals)
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        for i, ob in enumerate(self.obstacles):
+            if not isinstance(ob, Obstacle):
+                raise InvalidInputError(f"obstacles[{i}]", ob, "expected an obstacle shape")
         _positive("time_step", self.time_step)
         _positive("max_speed", self.max_speed)
         _positive("tolerance", self.tolerance)
         _positive("margin", self.margin, allow_zero=True)
-        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
-            raise InvalidInputError("max_steps", self.max_steps, "must be a positive integer")
+        ms = self.max_steps
+        if (
+            isinstance(ms, bool)
+            or not isinstance(ms, (int, float, np.integer, np.floating))
+            or not math.isfinite(ms)
+            or int(ms) != ms
+            or ms < 1
+        ):
+            raise InvalidInputError("max_steps", ms, "must be a positive integer")
+        object.__setattr__(self, "max_steps", int(ms))
 
     @cached_property
     def spheres(self) -> SphereSet:
