@@ -105,6 +105,8 @@ def test_step_plots_show_the_records(scene, traj):
     np.testing.assert_allclose(disp.get_ydata(), [s.joint_displacement for s in traj.steps])
     (held,) = figures.find(fig, "clearance:held")
     assert len(held.get_xdata()) == 1  # one held step in the handcrafted trajectory
+    lo, hi = clear.axes.get_ylim()
+    assert lo <= scene.margin < max(s.clearance for s in traj.steps) <= hi  # margin in view
     cursors = figures.find(fig, "clearance:cursor")
     assert [c.get_xdata()[0] for c in cursors] == [pytest.approx(traj.times[4])]
 

@@ -339,6 +339,9 @@ def draw_steps(
             mid = float(finite[0])  # a flat series: show it mid-axis with readable ticks
             half = max(abs(mid) * 0.5, 1e-3)
             ax.set_ylim(mid - half, mid + half)
+    clear = d["clearance"][np.isfinite(d["clearance"])]
+    # clearances from zero up, so that the margin is in view (and any negative one too)
+    axes[0].set_ylim(bottom=min(0.0, float(clear.min())) if len(clear) else 0.0)
     if len(t) and np.all(d["compute_time"] > 0):
         axes[1].set_yscale("log")
     axes[-1].set_xlabel("time [s]", fontsize=8)
