@@ -35,6 +35,15 @@ def _load(text: str, src: str) -> yourdfpy.URDF:
         raise UrdfError(f"malformed XML: {exc}", source=src) from None
     if root.tag != "robot":
         raise UrdfError(f"root element is <{root.tag}>, expected <robot>", source=src)
+    for link in root.findall("link"):
+        if link.find("collision/geometry/capsule") is not None:
+            name = link.get("name", "?")
+            raise UrdfError(
+                f"link {name!r} has a <capsule> collision shape, which the URDF readers "
+                "(yourdfpy, and Pinocchio for the check) do not read; use a <cylinder>",
+                source=src,
+                element=name,
+            )
     try:
         return yourdfpy.URDF.load(
             io.BytesIO(text.encode("utf-8")),
@@ -141,17 +150,31 @@ def _mesh_capsule(t: np.ndarray, mesh: Any, base_dir: Path | None, src: str, lin
 
 def _link_capsules(link: Any, extra: list, base_dir: Path | None, src: str) -> list:
     out = []
+
+    def bad(what: str) -> UrdfError:
+        return UrdfError(
+            f"collision shape of link {link.name!r} has a bad size: {what}",
+            source=src,
+            element=link.name,
+        )
+
     for col in link.collisions:
         t = _origin(col.origin)
+        _finite(t, "collision origin", src, link.name)
         g = col.geometry
         if g.cylinder is not None:
             r, length = float(g.cylinder.radius), float(g.cylinder.length)
+            if not (np.isfinite(length) and length >= 0.0):
+                raise bad(f"cylinder length {length}")
             cap = _segment_capsule(t, np.array([0.0, 0.0, length / 2.0]), r)
         elif g.sphere is not None:
             c = t[:3, 3]
             cap = (c, c, float(g.sphere.radius))
         elif g.box is not None:
-            cap = _box_capsule(t, np.asarray(g.box.size, dtype=np.float64))
+            size = np.asarray(g.box.size, dtype=np.float64).reshape(-1)
+            if size.shape != (3,) or not np.all(np.isfinite(size)) or np.any(size < 0):
+                raise bad(f"box size {size.tolist()} (3 finite sides >= 0 needed)")
+            cap = _box_capsule(t, size)
         elif g.mesh is not None:
             cap = _mesh_capsule(t, g.mesh, base_dir, src, link.name)
         else:
@@ -160,12 +183,10 @@ def _link_capsules(link: Any, extra: list, base_dir: Path | None, src: str) -> l
     for t, r, length in extra:
         out.append(_segment_capsule(t, np.array([0.0, 0.0, length / 2.0]), r))
     for a, b, r in out:
-        if not (np.isfinite(r) and r >= 0.0) or not np.all(np.isfinite(np.r_[a, b])):
-            raise UrdfError(
-                f"collision shape of link {link.name!r} has a bad size (radius {r})",
-                source=src,
-                element=link.name,
-            )
+        if not (np.isfinite(r) and r >= 0.0):
+            raise bad(f"radius {r}")
+        if not np.all(np.isfinite(np.r_[a, b])):
+            raise bad(f"ends {np.asarray(a).tolist()} and {np.asarray(b).tolist()}")
     return out
 
 
@@ -179,7 +200,11 @@ def _tree(urdf: yourdfpy.URDF, src: str) -> tuple[dict, dict, set[str]]:
         seen.add(name)
     parent_joint: dict[str, Any] = {}
     children: dict[str, list[Any]] = {name: [] for name in links}
+    joint_names: set[str] = set()
     for j in robot.joints:
+        if j.name in joint_names:
+            raise UrdfError(f"joint {j.name!r} is defined twice", source=src, element=j.name)
+        joint_names.add(j.name)
         for end in (j.parent, j.child):
             if end not in seen:
                 raise UrdfError(
@@ -198,6 +223,8 @@ def _tree(urdf: yourdfpy.URDF, src: str) -> tuple[dict, dict, set[str]]:
 
 
 def _root(parent_joint: dict, links: set[str], src: str, order: list[str]) -> str:
+    if not order:
+        raise UrdfError("the robot has no links", source=src)
     roots = [name for name in order if name not in parent_joint]
     if len(roots) != 1:
         why = "no root link (the joints form a loop)" if not roots else f"several roots {roots}"
@@ -298,7 +325,16 @@ def parse_chain(
         if j.type not in _MOVING:
             raise UnsupportedJointError(j.name, j.type, source=src)
         axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float)
+        if axis.shape != (3,):
+            raise UrdfError(
+                f"axis of {j.name!r} needs 3 numbers, got {axis.tolist()}",
+                source=src,
+                element=j.name,
+            )
         _finite(axis, "axis", src, j.name)
+        biggest = float(np.max(np.abs(axis)))
+        if biggest > 1.0:  # scale first, so that huge components do not overflow the norm
+            axis = axis / biggest
         norm = float(np.linalg.norm(axis))
         if norm < 1e-12:
             raise UrdfError(f"joint {j.name!r} has a zero axis", source=src, element=j.name)
