@@ -1,4 +1,5 @@
-"""The viewer as a person uses it: the page in headless Chromium, offline, scrubbed with the slider.
+"""The viewer as a person uses it: the page in headless Chromium, offline; scrub with the slider,
+drag a goal with the mouse, press Re-plan.
 
 Needs Debian's ``chromium`` (``apt-get install chromium``; ``.ci/run`` installs it) and the
 ``playwright`` package, which drives the system browser (no browser is downloaded). Without them
@@ -72,6 +73,23 @@ def _wait(cond, timeout: float = 30.0, every: float = 0.2) -> bool:
     return bool(cond())
 
 
+def _pixel(camera, point) -> np.ndarray:
+    """Where ``point`` (world, [m]) appears on the page, from the camera viser reports: OpenCV
+    convention (+z forward, +y down), vertical field of view, canvas filling the page."""
+    w, x, y, z = np.asarray(camera.wxyz)
+    rot = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    pc = rot.T @ (np.asarray(point) - np.asarray(camera.position))
+    h, wd = camera.image_height, camera.image_width
+    f = (h / 2) / np.tan(camera.fov / 2)
+    return np.array([wd / 2 + f * pc[0] / pc[2], h / 2 + f * pc[1] / pc[2]])
+
+
 def test_page_shows_the_arm_and_the_slider_scrubs_it(browser, tmp_path):
     scene = mixed_scene()
     traj = sweep(scene)
@@ -123,11 +141,30 @@ def test_page_shows_the_arm_and_the_slider_scrubs_it(browser, tmp_path):
         shift = np.linalg.norm(np.argwhere(a0).mean(axis=0) - np.argwhere(a1).mean(axis=0))
         assert shift > 3, "the arm did not move on screen"
 
-        # the Re-plan button plans the scene (here with a stand-in planner) and shows the result
+        # drag goal 0 by its x arrow with the mouse; find the arrow on screen from the camera
+        # that the page reports to the server
+        (client,) = v.server.get_clients().values()
+        goal = v.goals[0]
+        grab = _pixel(
+            client.camera, goal + np.array([0.19, 0.0, 0.0])
+        )  # on the arrow (scale 0.25 m)
+        drop = _pixel(client.camera, goal + np.array([0.30, 0.0, 0.0]))
+        page.mouse.move(*grab)
+        page.mouse.down()
+        for k in range(1, 11):
+            page.mouse.move(*(grab + (drop - grab) * k / 10))
+        page.mouse.up()
+        assert _wait(lambda: v.goals[0][0] > goal[0] + 0.03), f"goal 0 is at {v.goals[0]}"
+        moved = v.goals[0]
+        np.testing.assert_allclose(moved[1:], goal[1:], atol=1e-6)  # along the arrow only
+        page.get_by_text("goals 0 moved").wait_for(timeout=10_000)
+
+        # the Re-plan button plans the scene with the moved goal (here a stand-in planner)
         page.get_by_role("button", name="Re-plan").click()
         assert _wait(lambda: v.replans == 1)
         page.get_by_text("re-planned: 5 steps").wait_for(timeout=10_000)
-        assert len(replanned) == 1
+        (planned,) = replanned
+        np.testing.assert_allclose(planned.goals[0], moved)
         page.get_by_text("0 of 5").wait_for(timeout=10_000)
     finally:
         page.close()

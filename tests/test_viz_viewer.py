@@ -91,6 +91,7 @@ def test_goals_coloured_by_status(view):
 def test_replan_uses_the_moved_goals(view, scene):
     view.move_goal(1, [0.7, -0.2, 0.15])
     assert "goals 1 moved" in view.status.content
+    assert tuple(view.goal_markers[1].color) == shapes.GOAL_RGB[None]  # status unknown now
     new = view.replan()
     (planned,) = view.calls
     np.testing.assert_allclose(planned.goals[1], [0.7, -0.2, 0.15])

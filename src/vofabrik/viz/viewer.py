@@ -369,6 +369,8 @@ class Viewer:
 
     def _goal_moved(self) -> None:
         moved = np.flatnonzero(np.any(np.abs(self._goals - self.scene.goals) > 1e-9, axis=1))
+        for i in moved:  # its status belongs to the old place
+            self.goal_markers[i].color = shapes.GOAL_RGB[None]
         if len(moved):
             self._set_status(f"goals {', '.join(map(str, moved))} moved: press Re-plan")
 
