@@ -20,6 +20,7 @@ import importlib
 import importlib.metadata
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -101,6 +102,7 @@ class Row:
     deterministic: bool = True
     uses: str = ""
     check_seconds: float = math.nan
+    path_steps: int = 0
     times_ms: list[float] = field(default_factory=list)
 
 
@@ -199,6 +201,7 @@ def run_peer(
     finally:
         peer.close()
     Q = runs[0][0]
+    row.path_steps = len(problem.path)
     row.deterministic = all(np.array_equal(r[0], Q) for r in runs)
     fill(row, scene, Q, [r[1] for r in runs])
     tip_errors(row, scene, Q, problem.path)
@@ -263,6 +266,16 @@ def _f(x: float, fmt: str) -> str:
     return "—" if x is None or not math.isfinite(x) else format(x, fmt)
 
 
+def _g(x: float) -> str:
+    """A time or a ratio, three significant digits, never in exponent form."""
+    if x is None or not math.isfinite(x):
+        return "—"
+    for limit, digits in ((100, 0), (10, 1), (1, 2), (0.1, 3), (0.01, 4)):
+        if abs(x) >= limit:
+            return f"{x:.{digits}f}"
+    return f"{x:.5f}"
+
+
 def table(rows: list[Row], scene: str) -> str:
     base = next((r for r in rows if r.solver == "vofabrik" and r.scene == scene), None)
     head = (
@@ -293,9 +306,12 @@ def table(rows: list[Row], scene: str) -> str:
             if math.isfinite(r.tip_err_median_mm)
             else "(own path)"
         )
+        goals = r.goals
+        if r.path_steps and r.steps < r.path_steps:
+            goals += f" (first {r.steps} steps run)"
         lines.append(
-            f"| {r.solver} | {'**pass**' if r.success else 'fail'} | {r.goals} | {why} "
-            f"| {_f(r.median_ms, '.3g')} | {_f(r.p95_ms, '.3g')} | {_f(ratio, '.3g')} "
+            f"| {r.solver} | {'**pass**' if r.success else 'fail'} | {goals} | {why} "
+            f"| {_g(r.median_ms)} | {_g(r.p95_ms)} | {_g(ratio)} "
             f"| {_f(r.mean_abs_disp, '.4f')} | {_f(r.max_disp, '.3f')} "
             f"| {_f(r.min_clearance_points, '.4f')} / {_f(r.min_clearance, '.4f')} | {tip} |"
         )
@@ -308,7 +324,9 @@ def markdown(rows: list[Row], meta: dict[str, Any]) -> str:
         BEGIN,
         "",
         f"Measured {meta['date']} by `{meta['command']}` on {meta['cpu']}, one process, one "
-        f"core per solver at a time; {meta['repeats']} runs of each, step times pooled. "
+        f"core per solver at a time; {meta['repeats']} runs of each, step times pooled; "
+        f"1-minute load average {meta['load_average'][0]} at the start, "
+        f"{meta['load_average'][1]} at the end (2 cores, shared with other work). "
         "Versions: "
         + ", ".join(f"{k} {val}" for k, val in v.items() if val != "not installed")
         + ".",
@@ -349,12 +367,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=None, help="only the first N reference steps")
     ap.add_argument("--json", type=Path, default=None, help=f"raw numbers (default {RESULTS})")
     ap.add_argument("--no-doc", action="store_true", help=f"do not rewrite {DOC.name}")
+    ap.add_argument(
+        "--render", type=Path, default=None, help="rewrite the doc from a results JSON, no runs"
+    )
     args = ap.parse_args(argv)
+    if args.render:
+        saved = json.loads(args.render.read_text(encoding="utf-8"))
+        nan = {k for k, f in Row.__dataclass_fields__.items() if f.type == "float"}
+        rows_in = [
+            Row(**{k: (math.nan if v is None and k in nan else v) for k, v in r.items()})
+            for r in saved["rows"]
+        ]
+        write_doc(markdown(rows_in, saved["meta"]))
+        return 0
     smoke = args.smoke
     scenes = args.scenes or (["sphere-on-path"] if smoke else SCENES)
     repeats = args.repeats or (1 if smoke else 3)
     steps = args.steps if args.steps is not None else (4 if smoke else None)
     classes = peer_classes(args.peers)
+    load_start = os.getloadavg()[0]
     from peers import placo_peer
 
     placo_peer.Placo.create = not smoke  # the full command makes placo's environment
@@ -397,6 +428,7 @@ def main(argv: list[str] | None = None) -> int:
         "scene_info": info,
         "versions": versions(),
         "smoke": smoke,
+        "load_average": [round(load_start, 2), round(os.getloadavg()[0], 2)],
     }
     out = {"meta": meta, "rows": [r.__dict__ for r in rows]}
     text = json.dumps(_plain(out), indent=1, allow_nan=False)
