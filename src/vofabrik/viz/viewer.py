@@ -308,8 +308,11 @@ class Viewer:
             section_size=0.5,
             position=(centre[0], centre[1], lo[2] - 0.02),
         )
-        self.server.initial_camera.position = tuple(centre + size * np.array([-0.45, -1.1, 0.75]))
-        self.server.initial_camera.look_at = tuple(centre)
+        # from the front left, above; looking a little right of the centre, so that the scene
+        # sits left of the control panel
+        look = centre + np.array([0.12 * size, 0.0, 0.0])
+        self.server.initial_camera.position = tuple(look + size * np.array([-0.4, -0.95, 0.65]))
+        self.server.initial_camera.look_at = tuple(look)
         self.obstacle_handles: list[viser.MeshHandle | viser.PointCloudHandle] = []
         self.obstacle_shapes = shapes.scene_shapes(self.scene)
         for s in self.obstacle_shapes:
@@ -320,7 +323,7 @@ class Viewer:
                     s.vertices.astype(np.float32),
                     s.faces.astype(np.uint32),
                     color=shapes.OBSTACLE_RGB,
-                    opacity=0.35,
+                    opacity=0.25,
                     side="double",
                     flat_shading=s.kind == "box",
                 )
@@ -349,7 +352,11 @@ class Viewer:
         self.goal_markers: list[viser.IcosphereHandle] = []
         for i, g in enumerate(self._goals):
             ctl = sc.add_transform_controls(
-                f"/goals/{i}", scale=0.25, disable_rotations=True, position=tuple(g)
+                f"/goals/{i}",
+                scale=0.25,
+                disable_rotations=True,
+                depth_test=False,  # drawn on top: goals often sit inside a cavity's walls
+                position=tuple(g),
             )
             marker = sc.add_icosphere(
                 f"/goals/{i}/marker", radius=0.03, color=shapes.GOAL_RGB[None]
