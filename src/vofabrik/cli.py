@@ -7,6 +7,8 @@ Exit codes (stable, for scripts):
   reached (``plan``, ``experiment``), or the check found a violation (``check``).
 * ``2``: bad input or usage: a malformed file, an unknown name, a bad value. The message names
   the field and the value, on one line on stderr.
+* ``130``: interrupted (Ctrl-C). ``plan`` stops after the current step and still writes what it
+  planned, marked ``partial`` (so does ``plan --timeout``, with exit code ``1``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from vofabrik.solver import solve_ik
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 def _robot(spec: str) -> Robot:
@@ -87,10 +90,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from vofabrik.planner import plan
     from vofabrik.scene.file import load_scene
+    from vofabrik.stopping import StopBetweenSteps
 
     scene = load_scene(args.scene)
-    traj = plan(scene)
-    traj.to_json(args.output)
+    with StopBetweenSteps(args.timeout) as stop:  # Ctrl-C / --timeout: stop after a step
+        traj = plan(scene, on_step=stop)
+    traj = stop.finish(traj)
+    traj.to_json(args.output)  # atomic; a partial run is written too, marked partial
     for i, g in enumerate(traj.goals):
         print(
             f"goal {i} {list(g.position)}: {g.status.value} after {g.steps} steps, "
@@ -100,9 +106,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if times:
         print(
             f"{len(times)} steps, median {1e3 * float(np.median(times)):.3f} ms per step; "
-            f"wrote {args.output}" + (" (partial: interrupted)" if traj.partial else "")
+            f"wrote {args.output}" + (f" (partial: {stop.reason})" if traj.partial else "")
         )
-    return EXIT_OK if traj.all_reached and not traj.partial else EXIT_FAILED
+    if traj.partial:
+        print(f"vofabrik: {stop.reason}; wrote the part planned so far", file=sys.stderr)
+        return EXIT_INTERRUPTED if stop.reason == "interrupted" else EXIT_FAILED
+    return EXIT_OK if traj.all_reached else EXIT_FAILED
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -258,6 +267,11 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plan", help="plan a scene file; write the trajectory (JSON)")
     pl.add_argument("scene", help="scene YAML file, or a built-in scene name (cavity-extended)")
     pl.add_argument("-o", "--output", required=True, help="trajectory file to write")
+    pl.add_argument(
+        "--timeout",
+        type=float,
+        help="stop after this many seconds, writing the part planned so far (marked partial)",
+    )
     pl.set_defaults(func=_cmd_plan)
     ck = sub.add_parser("check", help="check a trajectory independently with FCL")
     ck.add_argument("scene")
@@ -318,12 +332,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except VofabrikError as exc:
-        print(f"vofabrik: error: {exc}", file=sys.stderr)
+    except (VofabrikError, OSError) as exc:  # OSError: e.g. an output file that cannot be written
+        message = " ".join(str(exc).split())  # one line, always
+        print(f"vofabrik: error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("vofabrik: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

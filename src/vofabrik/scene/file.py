@@ -330,7 +330,10 @@ def load_scene(path: str | Path) -> Scene:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise SceneFileError(str(p), "file", str(p), f"not valid YAML: {exc}") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        what = getattr(exc, "problem", None) or " ".join(str(exc).split())
+        raise SceneFileError(str(p), "file", str(p), f"not valid YAML{where}: {what}") from None
     return scene_from_dict(data, str(p), p.parent)
 
 
