@@ -16,7 +16,9 @@ from mpl_toolkits.mplot3d import proj3d
 from PIL import Image
 
 import vofabrik
-from viz_helpers import arm_pixels, mixed_scene, sweep
+from viz_helpers import arm_pixels, mixed_scene, snake, sweep
+from vofabrik.scene import Scene, Sphere
+from vofabrik.trajectory import Trajectory
 from vofabrik.viz import benchmark_plots, figures, paper_figures, report, shapes
 
 
@@ -109,6 +111,28 @@ def test_step_plots_show_the_records(scene, traj):
     assert lo <= scene.margin < max(s.clearance for s in traj.steps) <= hi  # margin in view
     cursors = figures.find(fig, "clearance:cursor")
     assert [c.get_xdata()[0] for c in cursors] == [pytest.approx(traj.times[4])]
+
+
+def test_obstacle_clearance_by_hand():
+    arm = snake()  # straight along +x, link radius 0.03 m, 1.2 m long
+    scene = Scene(
+        arm,
+        np.zeros(arm.n_joints),
+        [[1.0, 0.0, 0.0]],
+        (Sphere([0.5, 0.3, 0.0], 0.05), Sphere([2.0, 0.0, 0.0], 0.1, [-1.0, 0.0, 0.0])),
+    )
+    traj = Trajectory(arm.joint_names, np.zeros((2, arm.n_joints)), [0.0, 0.5])
+    d = shapes.obstacle_clearance(scene, traj)
+    # row 0: the first sphere, 0.3 m off the arm's axis; row 1: the moving one, now at x = 1.5 m,
+    # 0.3 m beyond the tip
+    np.testing.assert_allclose(d, [0.3 - 0.05 - 0.03, 0.3 - 0.1 - 0.03], atol=1e-12)
+
+
+def test_overview_shows_the_obstacle_clearance(scene, traj):
+    fig = figures.plot_overview(scene, traj)
+    (line,) = figures.find(fig, "obstacle-clearance")
+    np.testing.assert_allclose(line.get_ydata(), shapes.obstacle_clearance(scene, traj))
+    np.testing.assert_allclose(line.get_xdata(), traj.times)
 
 
 def test_overview_png_shows_the_arm(tmp_path, scene, traj):

@@ -72,7 +72,7 @@ class FrameRenderer:
             self.step_axes = [self.figure.add_subplot(grid[i, 1]) for i in range(3)]
             for a in self.step_axes[1:]:
                 a.sharex(self.step_axes[0])
-            figures.draw_steps(self.step_axes, trajectory, margin=scene.margin, step=0)
+            figures.draw_steps(self.step_axes, trajectory, margin=scene.margin, step=0, scene=scene)
         else:
             self.ax = figures.axes_3d(self.figure)
             self.step_axes = []

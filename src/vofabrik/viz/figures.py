@@ -294,6 +294,7 @@ def draw_steps(
     *,
     margin: float | None = None,
     step: int | None = None,
+    scene: Scene | None = None,
 ) -> None:
     """The per-step plots on three axes: clearance [m], step time [ms], joint displacement [rad].
 
@@ -302,6 +303,9 @@ def draw_steps(
         trajectory: The trajectory; its ``steps`` are plotted against their end time.
         margin: The scene's margin [m], drawn as a line on the clearance plot.
         step: A row of the trajectory to mark with a vertical line (``None``: no mark).
+        scene: When given, the clearance plot also shows each row's distance to the obstacles
+            alone (:func:`vofabrik.viz.shapes.obstacle_clearance`); the planner's step clearance
+            also counts the arm's distance to its own links.
     """
     d = step_series(trajectory)
     t = d["time"]
@@ -318,6 +322,8 @@ def draw_steps(
                 ax.axvspan(sel.min() - 0.5 * _dt(t), sel.max() + 0.5 * _dt(t), color="0.93", lw=0)
         (line,) = ax.plot(t, y, color=rgb01(shapes.TIP_PATH_RGB), lw=1.0, marker=".", ms=2.5)
         line.set_gid(gid)
+        if gid == "clearance":
+            line.set_label("step clearance")
         if d["held"].any():
             held = ax.plot(t[d["held"]], y[d["held"]], "x", color="tab:red", ms=4, label="held")[0]
             held.set_gid(f"{gid}:held")
@@ -329,8 +335,17 @@ def draw_steps(
                 float(trajectory.times[resolve_step(trajectory, step)]), color="k", lw=0.8
             )
             mark.set_gid(f"{gid}:cursor")
+    shown = [d["clearance"]]
+    if scene is not None and scene.obstacles:
+        oc = shapes.obstacle_clearance(scene, trajectory)
+        (line,) = axes[0].plot(
+            trajectory.times, oc, color="tab:green", lw=1.0, label="to obstacles alone"
+        )
+        line.set_gid("obstacle-clearance")
+        shown.append(oc)
     if margin is not None:
         axes[0].axhline(margin, color="tab:red", lw=0.8, ls="--", label=f"margin {margin} m")
+    if margin is not None or scene is not None:
         axes[0].legend(fontsize=7, loc="upper right")
     for ax, (_, y, _) in zip((axes[0], axes[2]), (specs[0], specs[2])):
         ax.ticklabel_format(axis="y", useOffset=False)
@@ -339,7 +354,8 @@ def draw_steps(
             mid = float(finite[0])  # a flat series: show it mid-axis with readable ticks
             half = max(abs(mid) * 0.5, 1e-3)
             ax.set_ylim(mid - half, mid + half)
-    clear = d["clearance"][np.isfinite(d["clearance"])]
+    clear = np.concatenate(shown)
+    clear = clear[np.isfinite(clear)]
     # clearances from zero up, so that the margin is in view (and any negative one too)
     axes[0].set_ylim(bottom=min(0.0, float(clear.min())) if len(clear) else 0.0)
     if len(t) and np.all(d["compute_time"] > 0):
@@ -356,13 +372,15 @@ def plot_steps(
     *,
     margin: float | None = None,
     step: int | None = None,
+    scene: Scene | None = None,
     figsize: tuple[float, float] = (7.0, 6.0),
     dpi: float = 100.0,
 ) -> Figure:
-    """Three stacked per-step plots (clearance, step time, joint displacement) against time."""
+    """Three stacked per-step plots (clearance, step time, joint displacement) against time; with
+    ``scene``, also the distance to the obstacles alone (see :func:`draw_steps`)."""
     fig = new_figure(figsize, dpi)
     axes = fig.subplots(3, 1, sharex=True)
-    draw_steps(list(axes), trajectory, margin=margin, step=step)
+    draw_steps(list(axes), trajectory, margin=margin, step=step, scene=scene)
     axes[0].set_title("per step (shaded: alternate goals)", fontsize=9)
     fig.tight_layout()
     return fig
@@ -390,7 +408,7 @@ def plot_overview(
     steps_axes = [fig.add_subplot(grid[i, 1]) for i in range(3)]
     for a in steps_axes[1:]:
         a.sharex(steps_axes[0])
-    draw_steps(steps_axes, trajectory, margin=scene.margin, step=s)
+    draw_steps(steps_axes, trajectory, margin=scene.margin, step=s, scene=scene)
     return fig
 
 

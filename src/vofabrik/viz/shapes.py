@@ -297,3 +297,28 @@ def scene_bounds(
         pts += [s.at(0.0), s.at(t_end)]
     allp = np.concatenate([p for p in pts if len(p)])
     return allp.min(axis=0) - pad, allp.max(axis=0) + pad
+
+
+def obstacle_clearance(scene: Scene, trajectory: Trajectory) -> np.ndarray:
+    """Per row, the smallest distance [m] between the arm's link capsules and the obstacles'
+    covering spheres (where moving ones are at the row's time), ``(k,)``; ``inf`` without
+    obstacles.
+
+    Unlike the planner's step clearance, this leaves out the arm's distance to its own links. The
+    spheres cover the shapes, so this is a lower bound of the distance to the shapes themselves.
+    """
+    s = scene.spheres
+    k = len(trajectory.positions)
+    out = np.full(k, np.inf)
+    if len(s.radii) == 0:
+        return out
+    for row in range(k):
+        a, b, rad = scene.robot.capsules_world(trajectory.positions[row])
+        c = s.at(float(trajectory.times[row]))
+        ab = b - a  # (m, 3)
+        w = c[None, :, :] - a[:, None, :]  # (m, s, 3)
+        den = np.maximum(np.einsum("mi,mi->m", ab, ab), 1e-30)
+        t = np.clip(np.einsum("msi,mi->ms", w, ab) / den[:, None], 0.0, 1.0)
+        gap = np.linalg.norm(w - t[:, :, None] * ab[:, None, :], axis=2)
+        out[row] = float(np.min(gap - rad[:, None] - s.radii[None, :]))
+    return out

@@ -119,14 +119,14 @@ def _start_only(scene: Scene) -> Trajectory:
 class StepPlot:
     """The per-step plots as an RGB image, with a cursor that moves to the shown step."""
 
-    def __init__(self, trajectory: Trajectory, margin: float, size: tuple[int, int] = (400, 300)):
+    def __init__(self, trajectory: Trajectory, scene: Scene, size: tuple[int, int] = (400, 300)):
         dpi = 80.0
         self.figure = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.figure)
         self.trajectory = trajectory
         axes = list(self.figure.subplots(3, 1, sharex=True))
         if trajectory.steps:
-            figures.draw_steps(axes, trajectory, margin=margin, step=0)
+            figures.draw_steps(axes, trajectory, margin=scene.margin, step=0, scene=scene)
         else:
             for ax in axes:
                 ax.text(0.5, 0.5, "no per-step records", ha="center", va="center", fontsize=8)
@@ -456,7 +456,7 @@ class Viewer:
         with self._lock:
             self.trajectory = trajectory
             k = len(trajectory.positions)
-            self.step_plot = StepPlot(trajectory, self.scene.margin)
+            self.step_plot = StepPlot(trajectory, self.scene)
             with self.server.atomic():
                 self.slider.max = max(1, k - 1)
                 self.slider.disabled = k < 2
