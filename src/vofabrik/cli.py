@@ -6,7 +6,8 @@ Exit codes (stable, for scripts):
 * ``1``: the command ran, but the outcome is negative: an IK did not converge, a goal was not
   reached (``plan``, ``experiment``), or the check found a violation (``check``).
 * ``2``: bad input or usage: a malformed file, an unknown name, a bad value. The message names
-  the field and the value, on one line on stderr.
+  the field and the value, on one line on stderr. Also ``plot``, ``animate`` and ``view`` without
+  the optional extra ``viz`` (the message says what to install).
 * ``130``: interrupted (Ctrl-C). ``plan`` stops after the current step and still writes what it
   planned, marked ``partial`` (so does ``plan --timeout``, with exit code ``1``).
 """
