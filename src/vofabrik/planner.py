@@ -30,6 +30,13 @@ from vofabrik.trajectory import GoalRecord, GoalStatus, StepRecord, StepStatus, 
 #: retracts along its own line at 2 cm a step, while with 4 (or 0.5) it does not move at all.
 PULL_WINDOW = 4
 TIP_WEIGHTS = (0.0, 4.0)
+#: IK variants tried for each tip velocity and step length, in turn: (tip weight, relaxation of
+#: the seed). A relaxation ``k`` starts the iterations from ``(1 - k) q`` (clipped to the step's
+#: range) instead of ``q``: a coiled arm whose joints sit at their limits cannot pay out length
+#: to its tip from ``q`` (FABRIK's passes tighten the coil further), but can from a less curled
+#: seed (measured on the wrapped Float Arm in front of the cavity's opening: from ``q`` the tip
+#: stalls; from ``0.75 q`` it advances 1.7 cm of the 2 cm asked).
+VARIANTS = ((0.0, 0.0), (4.0, 0.0))
 #: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
 REST = 0.0
 #: Extra clearance the tip's VO keeps, as a fraction of the longest link [m/m].
@@ -47,6 +54,8 @@ RESOLUTION = 0.002
 NEAR = 0.3
 #: Tip velocities tried per step (the truncated-VO choice first, then the next closest).
 CANDIDATES = 6
+#: Further tip velocities tried that waive the berth (in openings narrower than the berth).
+CANDIDATES_NO_BERTH = 0
 #: Largest gap between the spheres that cover a moving sphere's sweep over a step [m].
 SWEEP_SPACING = 0.02
 
@@ -154,7 +163,7 @@ class _Run:
         if d_end < self.need:
             return float(d_end), 1
         bound = safety.motion_bound(q0, q1, a.cm.reach)
-        idx = self.near(q0, t0, bound + self.need + self.res)
+        idx = self.near(q0, t0, 2.0 * bound + self.need + self.res)
         d, n = safety.motion_clearance(
             r.origins,
             r.axes,
@@ -171,7 +180,7 @@ class _Run:
             a.velocities[idx],
             a.cm.reach,
             self.res,
-            np.inf,
+            self.need,
         )
         return float(d), int(n)
 
@@ -192,6 +201,8 @@ class _Run:
             a.cm.tip_radius + self.scene.margin + self.berth,
             self.ts,
             CANDIDATES,
+            a.cm.tip_radius + self.scene.margin,
+            CANDIDATES_NO_BERTH,
         )
 
     def ik(
@@ -201,6 +212,7 @@ class _Run:
         t: float,
         near: np.ndarray,
         tip_weight: float = 0.0,
+        relax: float = 0.0,
     ):
         lo, hi = self.range_for(q)
         oc, orr = _interval_spheres(self.arr, near, t, t + self.ts)
@@ -208,6 +220,8 @@ class _Run:
         q_init = q
         if seed.is_straight_retraction(r.forward_kinematics(q), target):
             q_init = seed.straight_seed(r, q, lo, hi)
+        elif relax > 0.0:
+            q_init = np.clip(q * (1.0 - relax), lo, hi)
         return vo.vo_solve(
             r.origins,
             r.axes,
@@ -243,14 +257,14 @@ class _Run:
         near = self.near(q, t, NEAR)
         iters = 0
         tries = [
-            (v, scale, w)
+            (v, scale, w, k)
             for v in self.velocities(tip, goal, t)
             for scale in STEP_SCALES
-            for w in TIP_WEIGHTS
+            for w, k in VARIANTS
         ]
-        for n_try, (v, scale, w) in enumerate(tries):
+        for n_try, (v, scale, w, k) in enumerate(tries):
             target = tip + v * self.ts * scale
-            q_new, it, _, found = self.ik(q, target, t, near, tip_weight=w)
+            q_new, it, _, found = self.ik(q, target, t, near, tip_weight=w, relax=k)
             iters += int(it)
             if not found:
                 continue
@@ -262,7 +276,7 @@ class _Run:
                 continue  # neither progress nor the step the tip's VO asked for
             clear, sub = self.motion(q, q_new, t)
             if clear >= self.need:
-                full = n_try < len(TIP_WEIGHTS)
+                full = n_try < len(VARIANTS)
                 status = StepStatus.MOVED if full else StepStatus.SHORTENED
                 return q_new, status, iters, resid, clear, sub
         clear, sub = self.motion(q, q, t)

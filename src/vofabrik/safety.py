@@ -35,9 +35,9 @@ def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, obs_c, obs_r, li
         mid = 0.5 * (a[i] + b[i])
         half = 0.5 * np.sqrt(np.sum((b[i] - a[i]) ** 2))
         for k in range(obs_c.shape[0]):
-            dc = obs_c[k] - mid
+            e0, e1, e2 = obs_c[k, 0] - mid[0], obs_c[k, 1] - mid[1], obs_c[k, 2] - mid[2]
             reach = half + cap_r[i] + obs_r[k] + best
-            if np.sum(dc * dc) > reach * reach:
+            if e0 * e0 + e1 * e1 + e2 * e2 > reach * reach:
                 continue
             d = point_segment(obs_c[k], a[i], b[i]) - cap_r[i] - obs_r[k]
             if d < best:
@@ -72,6 +72,51 @@ def motion_substeps(
 
 
 @njit(cache=True)
+def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
+    """Per capsule, the spheres whose surface is within ``slack`` of it (CSR: start, index)."""
+    m = cap_r.shape[0]
+    start = np.zeros(m + 1, dtype=np.int64)
+    idx = np.empty(m * obs_c.shape[0], dtype=np.int64)
+    count = 0
+    for i in range(m):
+        mid = 0.5 * (a[i] + b[i])
+        half = 0.5 * np.sqrt(np.sum((b[i] - a[i]) ** 2))
+        for k in range(obs_c.shape[0]):
+            lim = half + cap_r[i] + obs_r[k] + slack
+            e0, e1, e2 = obs_c[k, 0] - mid[0], obs_c[k, 1] - mid[1], obs_c[k, 2] - mid[2]
+            if e0 * e0 + e1 * e1 + e2 * e2 > lim * lim:
+                continue
+            if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] - obs_r[k] <= slack:
+                idx[count] = k
+                count += 1
+        start[i + 1] = count
+    return start, idx[:count]
+
+
+@njit(cache=True)
+def _clearance_lists(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, c, obs_r, start, idx):
+    """Like :func:`clearance` (unbounded), each capsule tested against its own sphere list."""
+    F = frames(origins, axes, q)
+    a = transform_points(F, cap_frame, cap_a)
+    b = transform_points(F, cap_frame, cap_b)
+    best = np.inf
+    m = cap_r.shape[0]
+    for i in range(m):
+        for s in range(start[i], start[i + 1]):
+            k = idx[s]
+            d = point_segment(c[k], a[i], b[i]) - cap_r[i] - obs_r[k]
+            if d < best:
+                best = d
+        for k in range(i + 1, m):
+            if abs(cap_frame[k] - cap_frame[i]) <= 1:
+                continue
+            d = segment_segment(a[i], b[i], a[k], b[k]) - cap_r[i] - cap_r[k]
+            if d < best:
+                best = d
+    return best
+
+
+@njit(cache=True)
 def motion_clearance(
     origins,
     axes,
@@ -88,31 +133,55 @@ def motion_clearance(
     obs_v,
     reach,
     resolution,
-    limit,
+    need,
 ):
-    """Smallest clearance over the sub-steps of ``q0 → q1`` while time runs ``t0 → t1`` [s].
+    """Clearance along the straight joint motion ``q0 → q1`` while time runs ``t0 → t1`` [s].
 
     Obstacles move with ``obs_v`` ``(m, 3)`` [m/s] from ``obs_c`` (their centres at time 0).
-    The sub-steps are at most ``resolution`` [m] of point motion apart, endpoints included.
+    Conservative advancement: with ``B`` a bound on how far any point of the arm or of an
+    obstacle moves over the whole motion [m], a configuration with clearance ``d`` is followed by
+    the next one ``max(resolution, d - need + resolution / 2) / B`` further along, so that every
+    configuration in between is at least ``need - resolution / 2`` clear whenever every checked
+    one is at least ``need`` clear. Far from everything this checks two or three configurations;
+    close to something it checks them at most ``resolution`` of point motion apart (the fixed
+    sub-steps of a plain check). Each capsule is tested only against the spheres that can come
+    within ``need`` of it over the motion. Stops at the first configuration less than ``need``
+    clear.
 
     Returns:
-        ``(clearance, substeps)``.
+        ``(clearance, checked)``: the smallest clearance of the checked configurations [m] (less
+        than ``need`` when the motion fails) and how many were checked.
     """
     vmax = 0.0
     for k in range(obs_v.shape[0]):
         vmax = max(vmax, np.sqrt(np.sum(obs_v[k] ** 2)))
-    steps = motion_substeps(q0, q1, reach, vmax, t1 - t0, resolution)
-    best = limit
+    bound = vmax * (t1 - t0)
+    for j in range(q0.shape[0]):
+        bound += abs(q1[j] - q0[j]) * reach[j]
     c = np.empty_like(obs_c)
-    for s in range(steps + 1):
-        u = s / steps
+    for k in range(obs_c.shape[0]):
+        for r in range(3):
+            c[k, r] = obs_c[k, r] + t0 * obs_v[k, r]
+    F = frames(origins, axes, q0)
+    a = transform_points(F, cap_frame, cap_a)
+    b = transform_points(F, cap_frame, cap_b)
+    start, idx = _capsule_lists(a, b, cap_r, c, obs_r, 2.0 * bound + need)
+    best = np.inf
+    u = 0.0
+    checked = 0
+    while True:
         q = q0 + u * (q1 - q0)
         t = t0 + u * (t1 - t0)
         for k in range(obs_c.shape[0]):
-            c[k] = obs_c[k] + t * obs_v[k]
-        d = clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, c, obs_r, best)[0]
+            for r in range(3):
+                c[k, r] = obs_c[k, r] + t * obs_v[k, r]
+        d = _clearance_lists(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, c, obs_r, start, idx)
+        checked += 1
         best = min(best, d)
-    return best, steps
+        if d < need or u >= 1.0 or bound <= 0.0:
+            break
+        u = min(1.0, u + max(resolution, d - need + 0.5 * resolution) / bound)
+    return best, checked
 
 
 @njit(cache=True)
@@ -134,13 +203,16 @@ def near_spheres(
     halves = np.empty(m)
     for i in range(m):
         halves[i] = 0.5 * np.sqrt(np.sum((b[i] - a[i]) ** 2))
+    c = np.empty(3)
     for k in range(obs_c.shape[0]):
-        c = obs_c[k] + t * obs_v[k]
-        slack = distance + obs_r[k] + np.sqrt(np.sum(obs_v[k] ** 2)) * duration
+        for r in range(3):
+            c[r] = obs_c[k, r] + t * obs_v[k, r]
+        vk = np.sqrt(obs_v[k, 0] ** 2 + obs_v[k, 1] ** 2 + obs_v[k, 2] ** 2)
+        slack = distance + obs_r[k] + vk * duration
         for i in range(m):
             lim = halves[i] + cap_r[i] + slack
-            dc = c - mids[i]
-            if np.sum(dc * dc) > lim * lim:
+            e0, e1, e2 = c[0] - mids[i, 0], c[1] - mids[i, 1], c[2] - mids[i, 2]
+            if e0 * e0 + e1 * e1 + e2 * e2 > lim * lim:
                 continue
             if point_segment(c, a[i], b[i]) - cap_r[i] <= slack:
                 keep[count] = k

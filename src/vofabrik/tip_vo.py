@@ -55,6 +55,8 @@ def choose_velocities(
     inflate: float,
     horizon: float,
     count: int,
+    inflate_hard: float = -1.0,
+    count_hard: int = 0,
 ) -> np.ndarray:
     """The ``count`` admissible candidate velocities closest to ``v_pref`` [m/s], ``(k, 3)``.
 
@@ -67,10 +69,12 @@ def choose_velocities(
         directions: Unit candidate directions in the preferred-velocity frame ``(k, 3)``.
         speeds: Speed factors of ``|v_pref|`` ``(s,)``.
         centers, velocities, radii: Obstacle spheres now ``(m, 3)``, ``(m, 3)`` [m/s], ``(m,)``.
-        inflate: Tip radius plus margin [m]. horizon: Time horizon ``t_s`` [s].
+        inflate: Tip radius, margin and berth [m]. horizon: Time horizon ``t_s`` [s].
+        inflate_hard, count_hard: Up to ``count_hard`` further candidates that keep only this
+            smaller inflation (the berth waived), listed after the others.
 
     Returns:
-        The chosen velocities, best first.
+        The chosen velocities, best first: those keeping the berth, then those that do not.
     """
     speed = np.sqrt(np.sum(v_pref * v_pref))
     if speed == 0.0:
@@ -101,19 +105,32 @@ def choose_velocities(
             near[m] = i
             m += 1
     out = np.empty((count, 3))
+    extra = np.empty((max(count_hard, 0), 3))
     found = 0
+    found_hard = 0
     for idx in order:
         v = cand[idx]
-        ok = True
+        soft = True
+        hard = True
         for jj in range(m):
             i = near[jj]
             rel = (v - velocities[i]) * horizon
-            if _segment_hits(tip, rel, centers[i], radii[i] + inflate):
-                ok = False
+            if soft and _segment_hits(tip, rel, centers[i], radii[i] + inflate):
+                soft = False
+                if found_hard >= count_hard:
+                    break
+            if not soft and _segment_hits(tip, rel, centers[i], radii[i] + inflate_hard):
+                hard = False
                 break
-        if ok:
+        if soft and found < count:
             out[found] = v
             found += 1
-            if found == count:
-                break
-    return out[:found]
+        elif not soft and hard and found_hard < count_hard:
+            extra[found_hard] = v
+            found_hard += 1
+        if found == count and found_hard >= count_hard:
+            break
+    res = np.empty((found + found_hard, 3))
+    res[:found] = out[:found]
+    res[found:] = extra[:found_hard]
+    return res

@@ -24,6 +24,13 @@ from vofabrik.robot.kinematics import compose
 PAD = 1e-9
 
 
+@njit(cache=True, inline="always")
+def _rot(M: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """``out = M[:3, :3] @ v`` for a 3-vector, without temporaries."""
+    for r in range(3):
+        out[r] = M[r, 0] * v[0] + M[r, 1] * v[1] + M[r, 2] * v[2]
+
+
 @njit(cache=True)
 def _place_covers(
     F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: np.ndarray, out: np.ndarray
@@ -56,16 +63,19 @@ def _joint_intervals(
     deltas: np.ndarray,
 ) -> int:
     """Forbidden intervals of frame ``f``'s link rotating about joint frame ``T``; returns count."""
-    p = T[:3, 3]
-    R = T[:3, :3]
-    a = R @ axis_local
+    p = T[:3, 3].copy()
+    a = np.empty(3)
+    _rot(T, axis_local, a)
+    v = np.empty(3)
+    x = np.empty(3)
     m = 0
     last_placed = cover_start[f - 1]  # covers of frames 0 .. f-2 (non-adjacent, placed)
     for it in range(item_start[f], item_start[f + 1]):
-        v = R @ item_vec[it]
+        _rot(T, item_vec[it], v)
         rho = item_rho[it] + inflate
         seg = item_kind[it] == 1
-        x = p + v
+        for r in range(3):
+            x[r] = p[r] + v[r]
         for i in range(obs_c.shape[0]):
             c = obs_c[i]
             dx, dy, dz = c[0] - p[0], c[1] - p[1], c[2] - p[2]
@@ -121,15 +131,21 @@ def _lookahead_intervals(
     a soft constraint (the next joint could still turn them clear): the caller drops it when
     it leaves no free angle.
     """
-    p = T[:3, 3]
-    R = T[:3, :3]
-    a = R @ axis_local
-    Rc = F_child[:3, :3]
+    p = T[:3, 3].copy()
+    a = np.empty(3)
+    _rot(T, axis_local, a)
+    xw = np.empty(3)
+    loc = np.empty(3)
+    x = np.empty(3)
     for i in range(cover_start[g], cover_start[g + 1]):
-        xl = cover_local[i]
-        xw = F_grand[:3, :3] @ xl + F_grand[:3, 3]  # now, in the base frame
-        loc = Rc.T @ (xw - F_child[:3, 3])  # in the child's frame
-        x = p + R @ loc  # at joint angle 0
+        _rot(F_grand, cover_local[i], xw)  # now, in the base frame
+        for r in range(3):
+            xw[r] += F_grand[r, 3] - F_child[r, 3]
+        for r in range(3):  # in the child's frame
+            loc[r] = F_child[0, r] * xw[0] + F_child[1, r] * xw[1] + F_child[2, r] * xw[2]
+        _rot(T, loc, x)  # at joint angle 0
+        for r in range(3):
+            x[r] += p[r]
         rho = cover_r[i] + inflate
         for k in range(obs_c.shape[0]):
             c = obs_c[k]
@@ -277,11 +293,14 @@ def backward_pass_deflect(
     n = lengths.shape[0]
     b[n] = target
     for i in range(n - 1, -1, -1):
-        d = p[i] - b[i + 1]
-        r = np.sqrt(np.sum(d * d))
+        h0, h1, h2 = b[i + 1, 0], b[i + 1, 1], b[i + 1, 2]
+        d0, d1, d2 = p[i, 0] - h0, p[i, 1] - h1, p[i, 2] - h2
+        r = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         L = lengths[i]
         if r > 1e-300:
-            b[i] = b[i + 1] + d * (L / r)
+            b[i, 0] = h0 + d0 * (L / r)
+            b[i, 1] = h1 + d1 * (L / r)
+            b[i, 2] = h2 + d2 * (L / r)
         else:
             b[i] = p[i]
         if L <= 0.0:
@@ -289,22 +308,23 @@ def backward_pass_deflect(
         for _ in range(2):
             moved = False
             for k in range(obs_c.shape[0]):
-                c = obs_c[k]
                 R = link_r[i] + obs_r[k] + inflate
-                e = c - b[i + 1]
+                e0, e1, e2 = obs_c[k, 0] - h0, obs_c[k, 1] - h1, obs_c[k, 2] - h2
                 lim = L + R
-                if np.sum(e * e) > lim * lim:
+                if e0 * e0 + e1 * e1 + e2 * e2 > lim * lim:
                     continue
-                seg = b[i] - b[i + 1]
-                t = min(1.0, max(0.0, np.sum(e * seg) / (L * L)))
-                cp = b[i + 1] + t * seg
-                off = cp - c
-                dist = np.sqrt(np.sum(off * off))
+                s0, s1, s2 = b[i, 0] - h0, b[i, 1] - h1, b[i, 2] - h2
+                t = min(1.0, max(0.0, (e0 * s0 + e1 * s1 + e2 * s2) / (L * L)))
+                o0, o1, o2 = t * s0 - e0, t * s1 - e1, t * s2 - e2  # closest point - centre
+                dist = np.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
                 if dist >= R or t < 1e-3 or dist < 1e-12:
                     continue
-                b[i] += off * ((R - dist) / (dist * t))
-                seg = b[i] - b[i + 1]
-                b[i] = b[i + 1] + seg * (L / np.sqrt(np.sum(seg * seg)))
+                f = (R - dist) / (dist * t)
+                s0, s1, s2 = s0 + o0 * f, s1 + o1 * f, s2 + o2 * f
+                g = L / np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+                b[i, 0] = h0 + s0 * g
+                b[i, 1] = h1 + s1 * g
+                b[i, 2] = h2 + s2 * g
                 moved = True
             if not moved:
                 break

@@ -20,32 +20,32 @@ def point_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
     """Distance between segments ``p1``-``q1`` and ``p2``-``q2`` (all ``(3,)``) [m].
 
     Closest points by the clamped parametric method (Ericson, *Real-Time Collision Detection*,
-    5.1.9), with degenerate (point) segments handled.
+    5.1.9), with degenerate (point) segments handled; scalar arithmetic, no temporaries.
     """
-    d1 = q1 - p1
-    d2 = q2 - p2
-    r = p1 - p2
-    a = np.sum(d1 * d1)
-    e = np.sum(d2 * d2)
-    f = np.sum(d2 * r)
+    u0, u1, u2 = q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]
+    v0, v1, v2 = q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2]
+    r0, r1, r2 = p1[0] - p2[0], p1[1] - p2[1], p1[2] - p2[2]
+    a = u0 * u0 + u1 * u1 + u2 * u2
+    e = v0 * v0 + v1 * v1 + v2 * v2
+    f = v0 * r0 + v1 * r1 + v2 * r2
     eps = 1e-18
     if a <= eps and e <= eps:
-        return np.sqrt(np.sum(r * r))
+        return np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
     if a <= eps:
         s = 0.0
         t = min(1.0, max(0.0, f / e))
     else:
-        c = np.sum(d1 * r)
+        c = u0 * r0 + u1 * r1 + u2 * r2
         if e <= eps:
             t = 0.0
             s = min(1.0, max(0.0, -c / a))
         else:
-            b = np.sum(d1 * d2)
+            b = u0 * v0 + u1 * v1 + u2 * v2
             den = a * e - b * b
             s = min(1.0, max(0.0, (b * f - c * e) / den)) if den > eps * a * e else 0.0
             t = (b * s + f) / e
@@ -55,6 +55,7 @@ def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarr
             elif t > 1.0:
                 t = 1.0
                 s = min(1.0, max(0.0, (b - c) / a))
-    c1 = p1 + d1 * s
-    c2 = p2 + d2 * t
-    return np.sqrt(np.sum((c1 - c2) ** 2))
+    x0 = r0 + u0 * s - v0 * t
+    x1 = r1 + u1 * s - v1 * t
+    x2 = r2 + u2 * s - v2 * t
+    return np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)

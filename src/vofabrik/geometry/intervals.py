@@ -32,15 +32,17 @@ FULL = 4.0  # > π: the whole circle
 
 
 @njit(cache=True, inline="always")
-def _abg(a: np.ndarray, d: np.ndarray, w: np.ndarray) -> tuple[float, float, float]:
-    ad = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
-    aw = a[0] * w[0] + a[1] * w[1] + a[2] * w[2]
+def _abg(
+    a: np.ndarray, d0: float, d1: float, d2: float, w0: float, w1: float, w2: float
+) -> tuple[float, float, float]:
+    ad = a[0] * d0 + a[1] * d1 + a[2] * d2
+    aw = a[0] * w0 + a[1] * w1 + a[2] * w2
     gamma = ad * aw
-    alpha = d[0] * w[0] + d[1] * w[1] + d[2] * w[2] - gamma
-    cx = a[1] * w[2] - a[2] * w[1]
-    cy = a[2] * w[0] - a[0] * w[2]
-    cz = a[0] * w[1] - a[1] * w[0]
-    beta = d[0] * cx + d[1] * cy + d[2] * cz
+    alpha = d0 * w0 + d1 * w1 + d2 * w2 - gamma
+    cx = a[1] * w2 - a[2] * w1
+    cy = a[2] * w0 - a[0] * w2
+    cz = a[0] * w1 - a[1] * w0
+    beta = d0 * cx + d1 * cy + d2 * cz
     return alpha, beta, gamma
 
 
@@ -54,7 +56,7 @@ def _interval(alpha: float, beta: float, t: float) -> tuple[float, float]:
     return np.arctan2(beta, alpha), np.arccos(t / amp)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_interval(
     p: np.ndarray, a: np.ndarray, x: np.ndarray, rho: float, c: np.ndarray, r: float
 ) -> tuple[float, float]:
@@ -68,15 +70,17 @@ def point_interval(
         ``(φ, δ)``: the open interval ``(φ - δ, φ + δ)`` [rad]; ``δ < 0`` when empty, ``δ > π``
         when every angle collides.
     """
-    w = x - p
-    d = c - p
-    alpha, beta, gamma = _abg(a, d, w)
+    w0, w1, w2 = x[0] - p[0], x[1] - p[1], x[2] - p[2]
+    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+    alpha, beta, gamma = _abg(a, d0, d1, d2, w0, w1, w2)
     rr = rho + r
-    t = 0.5 * (np.sum(w * w) + np.sum(d * d) - rr * rr) - gamma
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    t = 0.5 * (ww + dd - rr * rr) - gamma
     return _interval(alpha, beta, t)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def segment_interval(
     p: np.ndarray, a: np.ndarray, u: np.ndarray, length: float, rho: float, c: np.ndarray, r: float
 ) -> tuple[float, float]:
@@ -90,8 +94,8 @@ def segment_interval(
     Returns:
         ``(φ, δ)`` as :func:`point_interval`.
     """
-    d = c - p
-    dd = np.sum(d * d)
+    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+    dd = d0 * d0 + d1 * d1 + d2 * d2
     rr = rho + r
     if dd <= rr * rr:
         return 0.0, FULL
@@ -100,7 +104,7 @@ def segment_interval(
     s = np.sqrt(dd - rr * rr)
     if s > length:
         s = (dd + length * length - rr * rr) / (2.0 * length)
-    alpha, beta, gamma = _abg(a, d, u)
+    alpha, beta, gamma = _abg(a, d0, d1, d2, u[0], u[1], u[2])
     return _interval(alpha, beta, s - gamma)
 
 
