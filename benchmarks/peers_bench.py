@@ -247,6 +247,21 @@ def _version(dist: str) -> str:
         return "not installed"
 
 
+def source() -> str:
+    """The checkout measured: its commit, and the files under src/ changed since (if any)."""
+    import subprocess
+
+    def git(*a: str) -> str:
+        r = subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True, check=False)
+        return r.stdout.strip() if r.returncode == 0 else ""
+
+    head = git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = [
+        ln.split(maxsplit=1)[-1] for ln in git("status", "--porcelain", "--", "src").splitlines()
+    ]
+    return head + (f" with uncommitted changes to {', '.join(dirty)}" if dirty else "")
+
+
 def cpu() -> str:
     model, n = platform.machine(), 0
     try:
@@ -326,7 +341,8 @@ def markdown(rows: list[Row], meta: dict[str, Any]) -> str:
         f"Measured {meta['date']} by `{meta['command']}` on {meta['cpu']}, one process, one "
         f"core per solver at a time; {meta['repeats']} runs of each, step times pooled; "
         f"1-minute load average {meta['load_average'][0]} at the start, "
-        f"{meta['load_average'][1]} at the end (2 cores, shared with other work). "
+        f"{meta['load_average'][1]} at the end (2 cores, shared with other work); vofabrik "
+        f"as checked out: {meta.get('source', 'unknown')}. "
         "Versions: "
         + ", ".join(f"{k} {val}" for k, val in v.items() if val != "not installed")
         + ".",
@@ -374,10 +390,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.render:
         saved = json.loads(args.render.read_text(encoding="utf-8"))
         nan = {k for k, f in Row.__dataclass_fields__.items() if f.type == "float"}
-        rows_in = [
-            Row(**{k: (math.nan if v is None and k in nan else v) for k, v in r.items()})
-            for r in saved["rows"]
-        ]
+        rows_in = []
+        for r in saved["rows"]:
+            fields: dict[str, Any] = {
+                k: (math.nan if v is None and k in nan else v) for k, v in r.items()
+            }
+            rows_in.append(Row(**fields))
         write_doc(markdown(rows_in, saved["meta"]))
         return 0
     smoke = args.smoke
@@ -386,6 +404,7 @@ def main(argv: list[str] | None = None) -> int:
     steps = args.steps if args.steps is not None else (4 if smoke else None)
     classes = peer_classes(args.peers)
     load_start = os.getloadavg()[0]
+    measured = source()
     from peers import placo_peer
 
     placo_peer.Placo.create = not smoke  # the full command makes placo's environment
@@ -428,6 +447,7 @@ def main(argv: list[str] | None = None) -> int:
         "scene_info": info,
         "versions": versions(),
         "smoke": smoke,
+        "source": measured,
         "load_average": [round(load_start, 2), round(os.getloadavg()[0], 2)],
     }
     out = {"meta": meta, "rows": [r.__dict__ for r in rows]}
