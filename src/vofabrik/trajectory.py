@@ -193,13 +193,22 @@ class TrajectoryFileError(InvalidInputError):
 def _from_dict(data: Any) -> Trajectory:
     if not isinstance(data, dict):
         raise TrajectoryFileError("(top level)", type(data).__name__, "expected an object")
+    if "format" in data and data["format"] != FORMAT:
+        raise TrajectoryFileError("format", data["format"], f"not a {FORMAT!r} file")
     version = data.get("format_version", 1 if "points" in data else None)
     if version is None:
         raise TrajectoryFileError("format_version", None, "missing; not a trajectory file")
-    if version != FORMAT_VERSION:
+    if isinstance(version, bool) or version != FORMAT_VERSION:
+        newer = isinstance(version, (int, float)) and version > FORMAT_VERSION
         raise TrajectoryFileError(
-            "format_version", version, f"this vofabrik reads version {FORMAT_VERSION}"
+            "format_version",
+            version,
+            f"this vofabrik reads version {FORMAT_VERSION}"
+            + ("; the file is newer: upgrade vofabrik" if newer else ""),
         )
+    for key, kind in (("goals", list), ("steps", list), ("meta", dict), ("partial", bool)):
+        if key in data and not isinstance(data[key], kind):
+            raise TrajectoryFileError(key, data[key], f"expected {kind.__name__}")
     names = data.get("joint_names")
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         raise TrajectoryFileError("joint_names", names, "expected a list of strings")
@@ -212,11 +221,13 @@ def _from_dict(data: Any) -> Trajectory:
             raise TrajectoryFileError(f"points[{i}]", pt, "expected an object")
         q = pt.get("positions")
         t = pt.get("time_from_start")
-        if isinstance(t, dict):  # ROS style {"sec": .., "nanosec": ..}
-            t = float(t.get("sec", 0)) + 1e-9 * float(t.get("nanosec", 0))
         if not isinstance(q, list) or len(q) != len(names):
             raise TrajectoryFileError(f"points[{i}].positions", q, f"expected {len(names)} numbers")
         try:
+            if isinstance(t, dict):  # ROS style {"sec": .., "nanosec": ..}
+                t = float(t.get("sec", 0)) + 1e-9 * float(t.get("nanosec", 0))
+            if isinstance(t, bool) or any(isinstance(v, (bool, str)) for v in q):
+                raise TypeError
             qa = np.array(q, dtype=np.float64)
             ta = float(t)  # type: ignore[arg-type]
         except (TypeError, ValueError):
@@ -238,7 +249,7 @@ def _from_dict(data: Any) -> Trajectory:
                     float(g["distance"] if g["distance"] is not None else "nan"),
                 )
             )
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
             raise TrajectoryFileError(f"goals[{i}]", g, f"malformed ({exc})") from None
     steps = []
     for i, s in enumerate(data.get("steps", [])):
@@ -246,7 +257,7 @@ def _from_dict(data: Any) -> Trajectory:
             vals: dict[str, Any] = {k: (math.nan if v is None else v) for k, v in s.items()}
             vals["status"] = StepStatus(vals["status"])
             steps.append(StepRecord(**vals))
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
             raise TrajectoryFileError(f"steps[{i}]", s, f"malformed ({exc})") from None
     return Trajectory(
         tuple(names),
