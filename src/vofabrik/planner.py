@@ -31,12 +31,14 @@ from vofabrik.trajectory import GoalRecord, GoalStatus, StepRecord, StepStatus, 
 PULL_WINDOW = 4
 TIP_WEIGHTS = (0.0, 4.0)
 #: IK variants tried for each tip velocity and step length, in turn: (tip weight, relaxation of
-#: the seed). A relaxation ``k`` starts the iterations from ``(1 - k) q`` (clipped to the step's
-#: range) instead of ``q``: a coiled arm whose joints sit at their limits cannot pay out length
-#: to its tip from ``q`` (FABRIK's passes tighten the coil further), but can from a less curled
-#: seed (measured on the wrapped Float Arm in front of the cavity's opening: from ``q`` the tip
-#: stalls; from ``0.75 q`` it advances 1.7 cm of the 2 cm asked).
-VARIANTS = ((0.0, 0.0), (4.0, 0.0))
+#: the seed). A relaxation ``k > 0`` starts the iterations from ``q`` with joint ``j`` (of ``n``)
+#: scaled by ``1 - k (j + 1) / n`` (the chain straightened towards its tip), ``k < 0`` likewise
+#: ramped towards the base; clipped to the step's range. From ``q`` itself FABRIK's passes tighten
+#: a coiled arm whose joints sit at their limits (measured on the wrapped Float Arm: the tip
+#: stalls 0.14 m short of the point in front of the opening with every joint of the curl at its
+#: limit); from a seed relaxed towards the tip it reaches that point, with the slack moved to a
+#: curl by the base.
+VARIANTS = ((0.0, 0.0), (4.0, 0.0), (0.0, 0.1), (4.0, 0.25), (0.0, -0.1), (4.0, -0.25))
 #: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
 REST = 0.0
 #: Extra clearance the tip's VO keeps, as a fraction of the longest link [m/m].
@@ -55,7 +57,7 @@ NEAR = 0.3
 #: Tip velocities tried per step (the truncated-VO choice first, then the next closest).
 CANDIDATES = 6
 #: Further tip velocities tried that waive the berth (in openings narrower than the berth).
-CANDIDATES_NO_BERTH = 0
+CANDIDATES_NO_BERTH = 2
 #: Largest gap between the spheres that cover a moving sphere's sweep over a step [m].
 SWEEP_SPACING = 0.02
 
@@ -214,14 +216,18 @@ class _Run:
         tip_weight: float = 0.0,
         relax: float = 0.0,
     ):
+        """One IK solve of the step towards ``target`` (see :data:`VARIANTS` for ``relax``)."""
         lo, hi = self.range_for(q)
         oc, orr = _interval_spheres(self.arr, near, t, t + self.ts)
         r, cm = self.robot, self.arr.cm
         q_init = q
         if seed.is_straight_retraction(r.forward_kinematics(q), target):
             q_init = seed.straight_seed(r, q, lo, hi)
-        elif relax > 0.0:
-            q_init = np.clip(q * (1.0 - relax), lo, hi)
+        elif relax != 0.0:
+            ramp = np.arange(1, len(q) + 1) / len(q)
+            if relax < 0.0:
+                ramp = ramp[::-1]
+            q_init = np.clip(q * (1.0 - abs(relax) * ramp), lo, hi)
         return vo.vo_solve(
             r.origins,
             r.axes,
