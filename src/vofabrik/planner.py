@@ -47,6 +47,9 @@ BERTH = 0.5
 STEP_SCALES = (1.0, 0.5, 0.25)
 #: A goal is blocked after this many steps without 1 mm of progress.
 STALL_STEPS = 25
+#: The IK of a step stops this close to the step's tip target [m] (the next step corrects the
+#: rest; goals have their own tolerance).
+STEP_TOLERANCE = 1e-3
 #: FABRIK iterations per try of a step.
 STEP_ITERATIONS = 30
 #: Largest point motion between checked sub-steps [m].
@@ -144,12 +147,21 @@ class _Run:
             distance,
         )
 
-    def motion(self, q0: np.ndarray, q1: np.ndarray, t0: float) -> tuple[float, int]:
-        """Clearance along ``q0 → q1`` over the step from ``t0``; spheres out of reach skipped."""
+    def motion(
+        self, q0: np.ndarray, q1: np.ndarray, t0: float, near: np.ndarray | None = None
+    ) -> tuple[float, int]:
+        """Clearance along ``q0 → q1`` over the step from ``t0``; spheres out of reach skipped.
+
+        ``near``: the spheres within :data:`NEAR` of the arm at ``q0`` over the step, when known;
+        used instead of a new query whenever the motion cannot bring any other sphere within
+        the needed clearance.
+        """
         r, c, a = self.robot, self.robot.capsules, self.arr
         t1 = t0 + self.ts
+        bound = safety.motion_bound(q0, q1, a.cm.reach)
+        reuse = near is not None and 2.0 * bound + self.need + self.res <= NEAR
         # the end configuration first: one query that rejects most failing moves cheaply
-        end = self.near(q1, t1, self.need)
+        end = near if reuse else self.near(q1, t1, self.need)
         d_end = safety.clearance(
             r.origins,
             r.axes,
@@ -164,8 +176,7 @@ class _Run:
         )[0]
         if d_end < self.need:
             return float(d_end), 1
-        bound = safety.motion_bound(q0, q1, a.cm.reach)
-        idx = self.near(q0, t0, 2.0 * bound + self.need + self.res)
+        idx = near if reuse else self.near(q0, t0, 2.0 * bound + self.need + self.res)
         d, n = safety.motion_clearance(
             r.origins,
             r.axes,
@@ -236,7 +247,7 @@ class _Run:
             q,
             q_init,
             target,
-            1e-4,
+            STEP_TOLERANCE,
             STEP_ITERATIONS,
             PULL_WINDOW,
             tip_weight,
@@ -280,12 +291,12 @@ class _Run:
             progress = dist - float(np.linalg.norm(goal - new_tip))
             if progress < 0.1 * step_len and resid > 0.5 * step_len:
                 continue  # neither progress nor the step the tip's VO asked for
-            clear, sub = self.motion(q, q_new, t)
+            clear, sub = self.motion(q, q_new, t, near)
             if clear >= self.need:
                 full = n_try < len(VARIANTS)
                 status = StepStatus.MOVED if full else StepStatus.SHORTENED
                 return q_new, status, iters, resid, clear, sub
-        clear, sub = self.motion(q, q, t)
+        clear, sub = self.motion(q, q, t, near)
         if clear >= self.need:
             return q.copy(), StepStatus.HELD, iters, 0.0, clear, sub
         # holding is unsafe (a moving obstacle comes): move the tip away from the nearest moving
@@ -305,7 +316,7 @@ class _Run:
                 )
                 iters += int(it)
                 if found:
-                    clear, sub = self.motion(q, q_new, t)
+                    clear, sub = self.motion(q, q_new, t, near)
                     if clear >= self.need:
                         return q_new, StepStatus.SHORTENED, iters, 0.0, clear, sub
         return None

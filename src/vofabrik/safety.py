@@ -94,26 +94,72 @@ def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
 
 
 @njit(cache=True)
-def _clearance_lists(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, c, obs_r, start, idx):
-    """Like :func:`clearance` (unbounded), each capsule tested against its own sphere list."""
+def capsule_motion_bounds(origins, cap_frame, cap_a, cap_b, q0, q1):
+    """Bound on how far each capsule's points move along ``q0 → q1`` [m], ``(m,)``.
+
+    Joint ``j`` moves a capsule on frame ``f > j`` by at most ``|Δq_j|`` times the chain length
+    from its pivot to the capsule's farthest point (a bound that holds in every configuration).
+    Two capsules move relative to each other by at most the larger of their bounds (the joints
+    before both move them rigidly together).
+    """
+    n = q0.shape[0]
+    m = cap_frame.shape[0]
+    seg = np.empty(n + 1)
+    for k in range(n + 1):
+        o = origins[k]
+        seg[k] = np.sqrt(o[0, 3] ** 2 + o[1, 3] ** 2 + o[2, 3] ** 2)
+    out = np.zeros(m)
+    for i in range(m):
+        f = cap_frame[i]
+        tail = max(
+            np.sqrt(cap_a[i, 0] ** 2 + cap_a[i, 1] ** 2 + cap_a[i, 2] ** 2),
+            np.sqrt(cap_b[i, 0] ** 2 + cap_b[i, 1] ** 2 + cap_b[i, 2] ** 2),
+        )
+        lever = tail
+        if f == n + 1:  # the tip frame sits the tip offset beyond the last pivot
+            lever += seg[n]
+        for j in range(min(f, n) - 1, -1, -1):  # joints before frame f, nearest first
+            out[i] += abs(q1[j] - q0[j]) * lever
+            lever += seg[j]
+    return out
+
+
+@njit(cache=True)
+def _clearance_lists(
+    origins, axes, cap_frame, cap_a, cap_b, cap_r, q, c, obs_r, start, idx, bnd, obs_move, floor
+):
+    """Like :func:`clearance`, each capsule against its own sphere list; also the safe advance.
+
+    Returns:
+        ``(clearance, advance)``: the distance [m] and the largest fraction of the motion over
+        which no pair can come closer than ``floor``, given each capsule's bound ``bnd`` and the
+        obstacles' ``obs_move`` over the whole motion.
+    """
     F = frames(origins, axes, q)
     a = transform_points(F, cap_frame, cap_a)
     b = transform_points(F, cap_frame, cap_b)
     best = np.inf
+    adv = np.inf
     m = cap_r.shape[0]
     for i in range(m):
+        bi = bnd[i] + obs_move
         for s in range(start[i], start[i + 1]):
             k = idx[s]
             d = point_segment(c[k], a[i], b[i]) - cap_r[i] - obs_r[k]
             if d < best:
                 best = d
+            if bi > 0.0:
+                adv = min(adv, (d - floor) / bi)
         for k in range(i + 1, m):
             if abs(cap_frame[k] - cap_frame[i]) <= 1:
                 continue
             d = segment_segment(a[i], b[i], a[k], b[k]) - cap_r[i] - cap_r[k]
             if d < best:
                 best = d
-    return best
+            bk = max(bnd[i], bnd[k])
+            if bk > 0.0:
+                adv = min(adv, (d - floor) / bk)
+    return best, adv
 
 
 @njit(cache=True)
@@ -138,15 +184,15 @@ def motion_clearance(
     """Clearance along the straight joint motion ``q0 → q1`` while time runs ``t0 → t1`` [s].
 
     Obstacles move with ``obs_v`` ``(m, 3)`` [m/s] from ``obs_c`` (their centres at time 0).
-    Conservative advancement: with ``B`` a bound on how far any point of the arm or of an
-    obstacle moves over the whole motion [m], a configuration with clearance ``d`` is followed by
-    the next one ``max(resolution, d - need + resolution / 2) / B`` further along, so that every
-    configuration in between is at least ``need - resolution / 2`` clear whenever every checked
-    one is at least ``need`` clear. Far from everything this checks two or three configurations;
-    close to something it checks them at most ``resolution`` of point motion apart (the fixed
-    sub-steps of a plain check). Each capsule is tested only against the spheres that can come
-    within ``need`` of it over the motion. Stops at the first configuration less than ``need``
-    clear.
+    Conservative advancement: from a checked configuration, the next one is as far along as no
+    pair (capsule-sphere, capsule-capsule) can come closer than ``need - resolution / 2`` given
+    how far each capsule can move (:func:`capsule_motion_bounds`) and the obstacles' speed, and
+    never less than ``resolution`` of point motion further (the fixed sub-steps of a plain check,
+    between which no distance dips by more than ``resolution / 2``). So every configuration in
+    between is at least ``need - resolution / 2`` clear whenever every checked one is at least
+    ``need`` clear. Far from everything this checks two or three configurations. Each capsule is
+    tested only against the spheres that can come within ``need`` of it over the motion. Stops
+    at the first configuration less than ``need`` clear.
 
     Returns:
         ``(clearance, checked)``: the smallest clearance of the checked configurations [m] (less
@@ -154,8 +200,10 @@ def motion_clearance(
     """
     vmax = 0.0
     for k in range(obs_v.shape[0]):
-        vmax = max(vmax, np.sqrt(np.sum(obs_v[k] ** 2)))
-    bound = vmax * (t1 - t0)
+        vmax = max(vmax, np.sqrt(obs_v[k, 0] ** 2 + obs_v[k, 1] ** 2 + obs_v[k, 2] ** 2))
+    obs_move = vmax * (t1 - t0)
+    bnd = capsule_motion_bounds(origins, cap_frame, cap_a, cap_b, q0, q1)
+    bound = obs_move
     for j in range(q0.shape[0]):
         bound += abs(q1[j] - q0[j]) * reach[j]
     c = np.empty_like(obs_c)
@@ -166,6 +214,7 @@ def motion_clearance(
     a = transform_points(F, cap_frame, cap_a)
     b = transform_points(F, cap_frame, cap_b)
     start, idx = _capsule_lists(a, b, cap_r, c, obs_r, 2.0 * bound + need)
+    floor = need - 0.5 * resolution
     best = np.inf
     u = 0.0
     checked = 0
@@ -175,12 +224,27 @@ def motion_clearance(
         for k in range(obs_c.shape[0]):
             for r in range(3):
                 c[k, r] = obs_c[k, r] + t * obs_v[k, r]
-        d = _clearance_lists(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, c, obs_r, start, idx)
+        d, adv = _clearance_lists(
+            origins,
+            axes,
+            cap_frame,
+            cap_a,
+            cap_b,
+            cap_r,
+            q,
+            c,
+            obs_r,
+            start,
+            idx,
+            bnd,
+            obs_move,
+            floor,
+        )
         checked += 1
         best = min(best, d)
         if d < need or u >= 1.0 or bound <= 0.0:
             break
-        u = min(1.0, u + max(resolution, d - need + 0.5 * resolution) / bound)
+        u = min(1.0, u + max(resolution / bound, adv))
     return best, checked
 
 

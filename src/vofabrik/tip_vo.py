@@ -31,16 +31,16 @@ def _unit_directions() -> np.ndarray:
 DIRECTIONS = _unit_directions()
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _segment_hits(p: np.ndarray, disp: np.ndarray, c: np.ndarray, rad: float) -> bool:
     """Whether the segment ``p → p + disp`` comes closer than ``rad`` to ``c``."""
-    d = c - p
-    den = np.sum(disp * disp)
+    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+    den = disp[0] * disp[0] + disp[1] * disp[1] + disp[2] * disp[2]
     t = 0.0
     if den > 0.0:
-        t = min(1.0, max(0.0, np.sum(d * disp) / den))
-    e = d - t * disp
-    return np.sum(e * e) < rad * rad
+        t = min(1.0, max(0.0, (d0 * disp[0] + d1 * disp[1] + d2 * disp[2]) / den))
+    e0, e1, e2 = d0 - t * disp[0], d1 - t * disp[1], d2 - t * disp[2]
+    return e0 * e0 + e1 * e1 + e2 * e2 < rad * rad
 
 
 @njit(cache=True)
@@ -89,32 +89,41 @@ def choose_velocities(
     cand = np.empty((k * ns, 3))
     cost = np.empty(k * ns)
     for s in range(ns):
+        f = speed * speeds[s]
         for i in range(k):
-            d = directions[i]
-            v = speed * speeds[s] * (d[0] * e1 + d[1] * e2 + d[2] * e3)
-            cand[s * k + i] = v
-            cost[s * k + i] = np.sum((v - v_pref) ** 2)
+            d0, d1, d2 = directions[i, 0], directions[i, 1], directions[i, 2]
+            row = s * k + i
+            c = 0.0
+            for r in range(3):
+                x = f * (d0 * e1[r] + d1 * e2[r] + d2 * e3[r])
+                cand[row, r] = x
+                c += (x - v_pref[r]) ** 2
+            cost[row] = c
     order = np.argsort(cost, kind="mergesort")
     # only spheres the tip can reach within the horizon matter
     reach = speed * horizon + inflate
     near = np.empty(centers.shape[0], dtype=np.int64)
     m = 0
     for i in range(centers.shape[0]):
-        lim = reach + radii[i] + np.sqrt(np.sum(velocities[i] ** 2)) * horizon
-        if np.sum((centers[i] - tip) ** 2) <= lim * lim:
+        vi = velocities[i]
+        lim = reach + radii[i] + np.sqrt(vi[0] ** 2 + vi[1] ** 2 + vi[2] ** 2) * horizon
+        e0, e1_, e2_ = centers[i, 0] - tip[0], centers[i, 1] - tip[1], centers[i, 2] - tip[2]
+        if e0 * e0 + e1_ * e1_ + e2_ * e2_ <= lim * lim:
             near[m] = i
             m += 1
     out = np.empty((count, 3))
     extra = np.empty((max(count_hard, 0), 3))
     found = 0
     found_hard = 0
+    rel = np.empty(3)
     for idx in order:
         v = cand[idx]
         soft = True
         hard = True
         for jj in range(m):
             i = near[jj]
-            rel = (v - velocities[i]) * horizon
+            for r in range(3):
+                rel[r] = (v[r] - velocities[i, r]) * horizon
             if soft and _segment_hits(tip, rel, centers[i], radii[i] + inflate):
                 soft = False
                 if found_hard >= count_hard:

@@ -61,8 +61,13 @@ def _joint_intervals(
     inflate: float,
     phis: np.ndarray,
     deltas: np.ndarray,
+    cand: np.ndarray,
+    n_cand: int,
 ) -> int:
-    """Forbidden intervals of frame ``f``'s link rotating about joint frame ``T``; returns count."""
+    """Forbidden intervals of frame ``f``'s link rotating about joint frame ``T``; returns count.
+
+    Only the obstacle spheres ``cand[:n_cand]`` (those near the pivot) are considered.
+    """
     p = T[:3, 3].copy()
     a = np.empty(3)
     _rot(T, axis_local, a)
@@ -76,7 +81,8 @@ def _joint_intervals(
         seg = item_kind[it] == 1
         for r in range(3):
             x[r] = p[r] + v[r]
-        for i in range(obs_c.shape[0]):
+        for ci in range(n_cand):
+            i = cand[ci]
             c = obs_c[i]
             dx, dy, dz = c[0] - p[0], c[1] - p[1], c[2] - p[2]
             lim = extent + obs_r[i] + inflate
@@ -124,12 +130,20 @@ def _lookahead_intervals(
     phis: np.ndarray,
     deltas: np.ndarray,
     m: int,
+    cand: np.ndarray,
+    n_cand: int,
+    cand_h: np.ndarray,
+    cand_rad: np.ndarray,
 ) -> int:
     """Add the intervals of the grandchild link (frame ``g``), held at its current angle.
 
     The spheres covering frame ``g`` ride rigidly on joint ``j``'s child as they do now. This is
     a soft constraint (the next joint could still turn them clear): the caller drops it when
     it leaves no free angle.
+
+    ``cand_h`` and ``cand_rad``: each candidate sphere's axial and radial coordinates about the
+    joint's axis; a cover sphere circles the axis at fixed coordinates, so a candidate farther
+    than the two radii from that circle yields no interval and is skipped.
     """
     p = T[:3, 3].copy()
     a = np.empty(3)
@@ -147,12 +161,17 @@ def _lookahead_intervals(
         for r in range(3):
             x[r] += p[r]
         rho = cover_r[i] + inflate
-        for k in range(obs_c.shape[0]):
-            c = obs_c[k]
-            dx, dy, dz = c[0] - p[0], c[1] - p[1], c[2] - p[2]
-            lim = reach + obs_r[k] + rho
-            if dx * dx + dy * dy + dz * dz > lim * lim:
+        w0, w1, w2 = x[0] - p[0], x[1] - p[1], x[2] - p[2]
+        hx = a[0] * w0 + a[1] * w1 + a[2] * w2
+        rx = np.sqrt(max(0.0, w0 * w0 + w1 * w1 + w2 * w2 - hx * hx))
+        for ck in range(n_cand):
+            k = cand[ck]
+            lim = obs_r[k] + rho
+            dh = cand_h[ck] - hx
+            dr = cand_rad[ck] - rx
+            if dh * dh + dr * dr > lim * lim:
                 continue
+            c = obs_c[k]
             ph, dl = point_interval(p, a, x, rho, c, obs_r[k])
             if dl >= 0.0:
                 phis[m] = ph
@@ -208,9 +227,32 @@ def vo_forward_pass(
     blocked = 0
     jumps = 0
     _place_covers(F, 0, cover_start, cover_local, cover_world)
+    cand = np.empty(obs_c.shape[0], dtype=np.int64)
+    cand_h = np.empty(obs_c.shape[0])
+    cand_rad = np.empty(obs_c.shape[0])
+    ax = np.empty(3)
+    cover_max = 0.0
+    for i in range(cover_r.shape[0]):
+        cover_max = max(cover_max, cover_r[i])
     for j in range(n):
         compose(F[j], origins[j], T)
         sa, sb = joint_pulls(T, axes[j], F[j + 1], p, b, j, window, tip_weight)
+        # the obstacles that either interval test below can reach from this pivot
+        span = extent[j] + (extent[j + 1] if j + 1 < n else 0.0) + cover_max + inflate
+        n_cand = 0
+        _rot(T, axes[j], ax)
+        for i in range(obs_c.shape[0]):
+            dx = obs_c[i, 0] - T[0, 3]
+            dy = obs_c[i, 1] - T[1, 3]
+            dz = obs_c[i, 2] - T[2, 3]
+            lim = span + obs_r[i]
+            dd = dx * dx + dy * dy + dz * dz
+            if dd <= lim * lim:
+                cand[n_cand] = i
+                h = ax[0] * dx + ax[1] * dy + ax[2] * dz
+                cand_h[n_cand] = h
+                cand_rad[n_cand] = np.sqrt(max(0.0, dd - h * h))
+                n_cand += 1
         want = q[j]
         amp = np.sqrt(sa * sa + sb * sb)
         if amp > 1e-15:
@@ -233,6 +275,8 @@ def vo_forward_pass(
             inflate,
             phis,
             deltas,
+            cand,
+            n_cand,
         )
         ok = False
         if j + 2 <= n:
@@ -252,6 +296,10 @@ def vo_forward_pass(
                 phis,
                 deltas,
                 count,
+                cand,
+                n_cand,
+                cand_h,
+                cand_rad,
             )
             if more > count:
                 plo, phi, ok = free_piece(lo[j], hi[j], q_ref[j], phis, deltas, more, PAD)
