@@ -87,6 +87,7 @@ def test_validate_q_names_the_joint(arm):
 def test_public_api_is_pinned():
     assert sorted(vofabrik.__all__) == sorted(
         [
+            "BatchResult",
             "Box",
             "Capsule",
             "Capsules",
@@ -114,6 +115,7 @@ def test_public_api_is_pinned():
             "plan",
             "robots",
             "solve_ik",
+            "solve_ik_batch",
         ]
     )
     for name in vofabrik.__all__:

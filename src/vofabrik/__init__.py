@@ -3,6 +3,7 @@
 from typing import Any
 
 from vofabrik import robots
+from vofabrik.batch import BatchResult, solve_ik_batch
 from vofabrik.errors import (
     InvalidInputError,
     JointLimitError,
@@ -28,6 +29,7 @@ def check(scene: Scene, trajectory: Trajectory, **kwargs: Any) -> Any:
 __version__ = "0.1.0"
 
 __all__ = [
+    "BatchResult",
     "Box",
     "Capsule",
     "Capsules",
@@ -55,4 +57,5 @@ __all__ = [
     "plan",
     "robots",
     "solve_ik",
+    "solve_ik_batch",
 ]
