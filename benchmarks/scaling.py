@@ -279,6 +279,32 @@ def markdown(out: dict[str, Any], images: list[str]) -> str:
         f"*far* **{fmt(f['far'], 2)}**, *uniform* **{fmt(f['uniform'], 2)}** (0: independent of "
         "the obstacles; the *uniform* layout's spheres near the arm grow about linearly with N).",
     ]
+    for layout in ("far", "uniform"):
+        rows = [r for r in out["obstacles"] if r["layout"] == layout]
+        if len(rows) < 2:
+            continue
+        a, b = rows[0], rows[-1]
+        lines += [
+            "",
+            f"*{layout}*: from {a['spheres']} to {b['spheres']} spheres "
+            f"({b['spheres'] / a['spheres']:.0f}×) the spheres near the arm go from "
+            f"{fmt(a['near_median'])} to {fmt(b['near_median'])}, the median step from "
+            f"{fmt(a['step_ms']['median'])} to {fmt(b['step_ms']['median'])} ms "
+            f"({b['step_ms']['median'] / a['step_ms']['median']:.1f}×) and the p95 from "
+            f"{fmt(a['step_ms']['p95'])} to {fmt(b['step_ms']['p95'])} ms "
+            f"({b['step_ms']['p95'] / a['step_ms']['p95']:.1f}×).",
+        ]
+    j = out["joints"]
+    if len(j) >= 2:
+        a, b = j[0], j[-1]
+        grow = b["step_ms"]["median"] / a["step_ms"]["median"]
+        lines += [
+            "",
+            f"Joints: from {a['joints']} to {b['joints']} ({b['joints'] / a['joints']:.0f}×) the "
+            f"median step goes from {fmt(a['step_ms']['median'])} to "
+            f"{fmt(b['step_ms']['median'])} ms ({grow:.1f}×), the p95 from "
+            f"{fmt(a['step_ms']['p95'])} to {fmt(b['step_ms']['p95'])} ms.",
+        ]
     for img in images:
         lines += ["", f"![{Path(img).stem}]({img})"]
     return "\n".join(lines)

@@ -221,7 +221,7 @@ def markdown(out: dict[str, Any]) -> str:
         f"{PAPER_MEAN_MS:g} ± {PAPER_STD_MS:g} ms (mean ± std).",
         "",
         "| scene | goals reached | steps per run | median [ms] | p95 [ms] | mean [ms] | max [ms] "
-        "| median ≤ 0.2 ms | p95 ≤ 1 ms | paper's mean / our median |",
+        "| median ≤ 0.2 ms | p95 ≤ 1 ms | paper's 15 ms ÷ our median |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in out["plans"]:
