@@ -12,6 +12,7 @@ Install with ``pip install "vofabrik[check]"``.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,6 +22,9 @@ from vofabrik.errors import InvalidInputError, VofabrikError
 from vofabrik.scene.obstacles import Box, Capsule, Mesh, Obstacle, PointCloud, Sphere
 from vofabrik.scene.scene import Scene
 from vofabrik.trajectory import GoalStatus, Trajectory
+
+#: Default most configurations :func:`check` samples in one trajectory.
+MAX_SAMPLES = 1_000_000
 
 
 class ViolationKind(enum.Enum):
@@ -234,7 +238,12 @@ class _Arm:
 
 
 def check(
-    scene: Scene, trajectory: Trajectory, *, resolution: float | None = None, reach: float = 0.1
+    scene: Scene,
+    trajectory: Trajectory,
+    *,
+    resolution: float | None = None,
+    reach: float = 0.1,
+    max_samples: int = MAX_SAMPLES,
 ) -> CheckReport:
     """Check ``trajectory`` against ``scene`` independently of the solver.
 
@@ -252,6 +261,8 @@ def check(
             default a quarter of the margin (1 mm when the margin is 0).
         reach: Pairs whose bounding spheres are farther apart than ``margin + reach`` [m] are
             clear by more than the margin and skipped.
+        max_samples: Refuse (``VofabrikError``) a trajectory that needs more configurations
+            than this to check at ``resolution``, rather than run without bound.
     """
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
         raise InvalidInputError("resolution", resolution, "must be finite and > 0")
@@ -385,6 +396,18 @@ def check(
         return out
 
     speed = float(np.linalg.norm(obs.v, axis=1).max(initial=0.0))
+    levers = [lever(q) for q in Q]
+    n_subs = []
+    for k in range(len(Q) - 1):
+        lev = np.maximum(levers[k], levers[k + 1])
+        move = float(np.abs(Q[k + 1] - Q[k]) @ lev) + speed * (T[k + 1] - T[k])
+        n_subs.append(max(1.0, math.ceil(move / res)) if math.isfinite(move) else math.inf)
+    total = len(Q) + sum(n - 1 for n in n_subs)
+    if not total <= max_samples:
+        raise VofabrikError(
+            f"checking this trajectory at {res} m resolution needs {total:.3g} configurations, "
+            f"more than max_samples={max_samples} (is some link geometry far from its joint?)"
+        )
     tips = []
     for k in range(len(Q)):
         arm.set(Q[k])
@@ -392,9 +415,7 @@ def check(
         sample(Q[k], T[k], k)
         if k == len(Q) - 1:
             break
-        lev = np.maximum(lever(Q[k]), lever(Q[k + 1]))
-        move = float(np.abs(Q[k + 1] - Q[k]) @ lev) + speed * (T[k + 1] - T[k])
-        n_sub = max(1, int(np.ceil(move / res)))
+        n_sub = int(n_subs[k])
         for s in range(1, n_sub):
             u = s / n_sub
             sample(Q[k] + u * (Q[k + 1] - Q[k]), T[k] + u * (T[k + 1] - T[k]), k + u)
