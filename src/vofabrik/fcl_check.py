@@ -179,9 +179,17 @@ class _Arm:
             raise VofabrikError("the robot carries no URDF text; build it with Robot.from_urdf")
         self.pin = pin
         self.coal = coal
-        self.model = pin.buildModelFromXML(robot.urdf)
+        try:
+            self.model = pin.buildModelFromXML(robot.urdf)
+            self.geom = pin.buildGeomFromUrdfString(
+                self.model, robot.urdf, pin.GeometryType.COLLISION
+            )
+        except (ValueError, RuntimeError) as exc:  # urdfdom is stricter than our reader
+            msg = " ".join(str(exc).split())
+            raise VofabrikError(
+                f"the independent check cannot read the robot's URDF with Pinocchio: {msg}"
+            ) from None
         self.data = self.model.createData()
-        self.geom = pin.buildGeomFromUrdfString(self.model, robot.urdf, pin.GeometryType.COLLISION)
         self.gdata = pin.GeometryData(self.geom)
         self.idx = []
         for name in robot.joint_names:

@@ -375,6 +375,16 @@ def parse_chain(
 
 def _limits(j: Any, src: str) -> tuple[float, float, float]:
     lim = j.limit
+    if (
+        lim is not None
+        and lim.effort is not None
+        and not (math.isfinite(float(lim.effort)) and float(lim.effort) >= 0.0)
+    ):
+        raise UrdfError(
+            f"joint {j.name!r} has effort limit {lim.effort}; it must be finite and >= 0",
+            source=src,
+            element=j.name,
+        )
     vel = math.inf
     if lim is not None and lim.velocity is not None:
         vel = float(lim.velocity)
