@@ -12,6 +12,7 @@ clear by the margin, along the motion as well.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,8 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from vofabrik import safety, seed, tip_vo, vo
+from vofabrik.errors import InvalidInputError
 from vofabrik.geometry.cover import segment_spheres
+from vofabrik.geometry.distance import point_segment
 from vofabrik.robot.collision_model import CollisionModel
+from vofabrik.robot.model import Robot
 from vofabrik.scene.scene import Scene, validate_start
 from vofabrik.trajectory import GoalRecord, GoalStatus, StepRecord, StepStatus, Trajectory
 
@@ -104,6 +108,20 @@ def _interval_spheres(
     return np.ascontiguousarray(np.concatenate(cs)), np.ascontiguousarray(np.concatenate(rs))
 
 
+def _tip_gap(robot: Robot) -> float:
+    """Distance from the tip to the surface of the capsules rigid with it [m] (inf: none)."""
+    c = robot.capsules
+    n = robot.n_joints
+    rigid = np.flatnonzero(c.frame >= n)
+    if len(rigid) == 0:
+        return float("inf")
+    q = np.zeros(n)  # any configuration: the tip frame is rigid with the last link's
+    a, b, r = robot.capsules_world(q)
+    tip = robot.forward_kinematics(q)[-1]
+    gaps = [point_segment(tip, a[i], b[i]) - r[i] for i in rigid]
+    return max(0.0, float(min(gaps)))
+
+
 class _Run:
     """State of one planning run."""
 
@@ -117,6 +135,10 @@ class _Run:
         vel = self.robot.velocity * self.ts * (1.0 - 1e-12)
         self.rate = np.where(np.isfinite(vel), vel, np.inf)
         self.need = scene.margin + resolution
+        # the tip moves at most max_speed over a step, plus the scene's tolerance (its landing
+        # error; a stricter 1 mm blocks the Float Arm bending round a sphere on its path)
+        self.tip_step = scene.max_speed * self.ts + scene.tolerance
+        self.tip_gap = _tip_gap(scene.robot)
         # the tip keeps a wider berth than its own radius so the links behind it can follow
         self.berth = BERTH * float(np.max(self.arr.cm.extent - self.arr.cm.link_radius))
 
@@ -197,21 +219,33 @@ class _Run:
         )
         return float(d), int(n)
 
-    def velocities(self, tip: np.ndarray, goal: np.ndarray, t: float) -> np.ndarray:
+    def velocities(
+        self, tip: np.ndarray, goal: np.ndarray, t: float, near: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The tip's admissible velocities towards ``goal`` (see :mod:`vofabrik.tip_vo`).
+
+        ``near``: the step's spheres within :data:`NEAR` of the arm; they hold every sphere the
+        tip can meet in a step when the tip's reach over the step (plus its distance from the
+        arm's capsules) is within :data:`NEAR`, and then only they are tested.
+        """
         gap = goal - tip
         dist = float(np.linalg.norm(gap))
         speed = min(self.scene.max_speed, dist / self.ts)
         v_pref = gap / dist * speed if dist > 0 else np.zeros(3)
         a = self.arr
+        inflate = a.cm.tip_radius + self.scene.margin + self.berth
+        idx = slice(None)
+        if near is not None and speed * self.ts + inflate + self.tip_gap <= NEAR:
+            idx = near  # type: ignore[assignment]
         return tip_vo.choose_velocities(
             tip,
             v_pref,
             tip_vo.DIRECTIONS,
             tip_vo.SPEEDS,
-            a.centers + t * a.velocities,
-            a.velocities,
-            a.radii,
-            a.cm.tip_radius + self.scene.margin + self.berth,
+            a.centers[idx] + t * a.velocities[idx],
+            a.velocities[idx],
+            a.radii[idx],
+            inflate,
             self.ts,
             CANDIDATES,
             a.cm.tip_radius + self.scene.margin,
@@ -275,7 +309,7 @@ class _Run:
         iters = 0
         tries = [
             (v, scale, w, k)
-            for v in self.velocities(tip, goal, t)
+            for v in self.velocities(tip, goal, t, near)
             for scale in STEP_SCALES
             for w, k in VARIANTS
         ]
@@ -288,6 +322,8 @@ class _Run:
             new_tip = self.tip(q_new)
             resid = float(np.linalg.norm(new_tip - target))
             step_len = float(np.linalg.norm(v)) * self.ts * scale
+            if float(np.linalg.norm(new_tip - tip)) > self.tip_step:
+                continue  # the tip would outrun max_speed
             progress = dist - float(np.linalg.norm(goal - new_tip))
             if progress < 0.1 * step_len and resid > 0.5 * step_len:
                 continue  # neither progress nor the step the tip's VO asked for
@@ -309,13 +345,13 @@ class _Run:
             away = tip - c[k]
         norm = float(np.linalg.norm(away))
         flee = tip + (away / norm if norm > 0 else away) * self.scene.max_speed * self.ts * 10
-        for v in self.velocities(tip, flee, t):
+        for v in self.velocities(tip, flee, t, near):
             for scale in STEP_SCALES:
                 q_new, it, _, found = self.ik(
                     q, tip + v * self.ts * scale, t, near, tip_weight=TIP_WEIGHTS[0]
                 )
                 iters += int(it)
-                if found:
+                if found and float(np.linalg.norm(self.tip(q_new) - tip)) <= self.tip_step:
                     clear, sub = self.motion(q, q_new, t, near)
                     if clear >= self.need:
                         return q_new, StepStatus.SHORTENED, iters, 0.0, clear, sub
@@ -355,8 +391,11 @@ def plan(
         ``KeyboardInterrupt``, the part planned so far is returned with ``partial=True``.
 
     Raises:
-        InvalidInputError: the start is in collision (closer than the margin).
+        InvalidInputError: the start is in collision (closer than the margin), or ``resolution``
+            is not a positive finite number.
     """
+    if not (isinstance(resolution, (int, float)) and math.isfinite(resolution) and resolution > 0):
+        raise InvalidInputError("resolution", resolution, "must be a positive finite number [m]")
     validate_start(scene)
     run = _Run(scene, resolution)
     q = np.array(scene.start)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 from hypothesis import strategies as st
 
 from vofabrik.robot.model import Robot
@@ -34,10 +34,16 @@ SOAK_FACTOR = int(os.environ.get("VOFABRIK_SOAK_FACTOR", "20"))
 
 _COMMON = {
     "deadline": None,
-    "suppress_health_check": [HealthCheck.too_slow, HealthCheck.filter_too_much],
+    "suppress_health_check": [
+        HealthCheck.too_slow,
+        HealthCheck.filter_too_much,
+        HealthCheck.function_scoped_fixture,  # capsys: read (and so emptied) after every call
+    ],
     "print_blob": True,
 }
-settings.register_profile("ci", derandomize=True, database=None, **_COMMON)
+# CI: no shrinking (a failure is reported at once, as found; the soak run shrinks)
+_CI_PHASES = (Phase.explicit, Phase.generate)
+settings.register_profile("ci", derandomize=True, database=None, phases=_CI_PHASES, **_COMMON)
 settings.register_profile("soak", derandomize=False, **_COMMON)
 PROFILE = "soak" if SOAK else "ci"
 

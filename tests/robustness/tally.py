@@ -23,15 +23,16 @@ from vofabrik.scene import Scene
 COUNTS: Counter[str] = Counter()
 #: Largest values seen (tip overshoot per step, ...).
 PEAKS: dict[str, float] = {}
-#: The tip may overshoot the step ``max_speed × time_step`` by this much [m] (the IK's landing
-#: error: the planner aims at the step's target and accepts a residual).
+#: The tip may overshoot the step ``max_speed × time_step`` by the scene's ``tolerance`` [m] (the
+#: issue's bound: the IK's landing error, which the planner bounds by that tolerance). Kept for
+#: scenes without one.
 TIP_TOLERANCE = 1e-3
 #: The planner does not bound the tip's step yet (planner._Run.step accepts an IK result whose tip
 #: lands far from the step's target once it makes some progress; regression
 #: ``tip-overshoot-moving-sphere``, xfail in test_robust_regressions.py). While True, a step over
 #: the bound is counted (``tip_overshoot_steps``) instead of failing the property tests; set it to
 #: False when that test passes.
-TIP_BOUND_KNOWN_BROKEN = True
+TIP_BOUND_KNOWN_BROKEN = False
 #: Where failing generated cases are saved (copy one to regressions/ to keep it).
 FAILURES = Path(__file__).resolve().parents[2] / "out" / "robustness" / "failures"
 
@@ -89,12 +90,13 @@ def problems(
         if count:
             add("tip_steps_checked", len(moves))
             peak("tip_overshoot_m", float(over.max()))
-        bad = np.flatnonzero(over > TIP_TOLERANCE)
+        slack = float(getattr(scene, "tolerance", TIP_TOLERANCE))
+        bad = np.flatnonzero(over > slack)
         if count:
             add("tip_overshoot_steps", len(bad))
         if not (TIP_BOUND_KNOWN_BROKEN and tip_known):
             for k in bad[:3]:
-                out.append(f"tip step {k + 1} moved {moves[k]:.6f} m > {bound} m + {TIP_TOLERANCE}")
+                out.append(f"tip step {k + 1} moved {moves[k]:.6f} m > {bound} m + {slack}")
     report = vofabrik.check(scene, traj)
     if count:
         add("trajectories_checked")
@@ -114,7 +116,10 @@ def problems(
 
 def verify_plan(scene: Scene, *, twice: bool = True) -> Trajectory:
     """Plan ``scene`` (twice when ``twice``), check everything; raise :class:`Violation`."""
-    traj = vofabrik.plan(scene)
+    try:
+        traj = vofabrik.plan(scene)
+    except Exception as exc:  # a valid scene must plan: any exception here is a crash
+        raise crash(f"plan() raised {type(exc).__name__}: {exc}") from exc
     add("scenes_planned")
     found = problems(scene, traj)
     if twice:
@@ -137,6 +142,7 @@ def verify_plan(scene: Scene, *, twice: bool = True) -> Trajectory:
 
 def verify_case(case, *, twice: bool = True) -> Trajectory:
     """:func:`verify_plan` of a generated case; a failing case is saved under out/robustness/."""
+    add("generated_scenes")
     try:
         return verify_plan(case.scene, twice=twice)
     except Violation as exc:

@@ -7,6 +7,7 @@ scene file's field errors (tests/test_scene_file.py), the URDF's (tests/test_urd
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -211,8 +212,9 @@ def test_start_one_ulp_inside_the_margin_is_refused():
 @pytest.mark.xfail(
     strict=True,
     reason="core: a start with clearance in [margin, margin + RESOLUTION) is accepted by "
-    "validate_start, but planner._Run.motion needs margin + RESOLUTION over the whole motion, "
-    "its first configuration included, so no move away is ever accepted: blocked at step 1",
+    "validate_start, but the planner's motion check needs margin + RESOLUTION at every checked "
+    "configuration after the first, so a move away must leave that band within one sub-step; "
+    "here it never does: blocked at step 1",
 )
 def test_start_exactly_at_the_margin_can_move_away():
     traj = vofabrik.plan(_touching(_M))
@@ -406,6 +408,7 @@ def test_non_finite_value_is_an_error_naming_the_field(what, make, bad):
         (lambda a: Scene(a, np.zeros(6), [[0.5, 0, 0]], max_steps=2.5), "max_steps"),
         (lambda a: Scene(a, np.zeros(6), [[0.5, 0, 0]], ("sphere",)), r"obstacles\[0\]"),
         (lambda a: a.forward_kinematics(np.zeros((2, 5))), "shape"),
+        (lambda a: vofabrik.check(_unreadable(a), _still(a)), "Pinocchio"),
         (
             lambda a: vofabrik.check(Scene(a, np.zeros(6), [[0.5, 0, 0]]), _still(a), resolution=0),
             "resolution",
@@ -418,15 +421,16 @@ def test_other_bad_api_values_are_errors(make, match):
         make(snake())
 
 
+def _unreadable(arm) -> Scene:
+    """A scene whose robot carries URDF text that Pinocchio refuses."""
+    broken = dataclasses.replace(arm, urdf=arm.urdf.replace('effort="10"', 'effort="nan"'))
+    return Scene(broken, np.zeros(6), [[0.5, 0, 0]])
+
+
 def _still(arm) -> vofabrik.Trajectory:
     return vofabrik.Trajectory(arm.joint_names, np.zeros((2, arm.n_joints)), [0.0, 0.2])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core: plan() does not validate `resolution`: 0 raises ZeroDivisionError, a negative "
-    "value turns the sub-step motion check into a check of the end points only, NaN blocks",
-)
 @pytest.mark.parametrize("resolution", [0.0, -0.002, math.nan, math.inf])
 def test_plan_refuses_a_bad_resolution(resolution):
     arm = snake()

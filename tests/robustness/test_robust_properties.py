@@ -18,25 +18,25 @@ pytest.importorskip("coal")
 pytest.importorskip("pinocchio")
 
 
-@S.examples(30)
+@S.examples(100)
 @given(S.scenes(max_joints=12, max_spheres=4, max_goals=2, max_steps=10))
 def test_small_snakes_keep_every_promise(case: S.SceneCase):
     tally.verify_case(case)
 
 
-@S.examples(12)
+@S.examples(30)
 @given(S.scenes(min_joints=12, max_joints=24, max_spheres=3, max_goals=1, max_steps=6))
 def test_medium_snakes_keep_every_promise(case: S.SceneCase):
     tally.verify_case(case, twice=False)
 
 
-@S.examples(2 if not S.SOAK else 1)
+@S.examples(4 if not S.SOAK else 1)
 @given(S.scenes(min_joints=40, max_joints=60, max_spheres=2, max_goals=1, max_steps=3))
 def test_long_snakes_keep_every_promise(case: S.SceneCase):
     tally.verify_case(case, twice=False)
 
 
-@S.examples(15)
+@S.examples(50)
 @given(S.scenes(max_joints=10, max_spheres=6, max_goals=1, max_steps=10, moving=True))
 @example(S.regression("tip-overshoot-moving-sphere"))  # found here; see test_robust_regressions
 def test_crowded_scenes_keep_every_promise(case: S.SceneCase):

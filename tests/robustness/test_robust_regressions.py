@@ -36,15 +36,9 @@ def test_regression_case_rebuilds_exactly():
     assert again.scene.goals.tobytes() == case.scene.goals.tobytes()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core: planner._Run.step accepts an IK result that makes progress (>= 0.1 of the step) "
-    "whatever its residual, so the tip can outrun max_speed x time_step: here 22.2 mm in one "
-    "step where 5 mm are allowed (steps 6-10 overshoot, residual up to 17.7 mm)",
-)
 def test_tip_never_outruns_max_speed_with_a_moving_sphere():
     scene = S.regression("tip-overshoot-moving-sphere").scene
     traj = vofabrik.plan(scene)
     tips = scene.robot.forward_kinematics(traj.positions)[:, -1]
     moves = np.linalg.norm(np.diff(tips, axis=0), axis=1)
-    assert moves.max() <= scene.max_speed * scene.time_step + tally.TIP_TOLERANCE
+    assert moves.max() <= scene.max_speed * scene.time_step + scene.tolerance
