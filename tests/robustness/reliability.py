@@ -5,8 +5,8 @@
     python3 tests/robustness/reliability.py --write docs/reliability.md   # also update the doc
 
 The counts come from ``tally.py`` (incremented by the tests themselves); ``--write`` replaces the
-part of the document between the ``reliability:begin`` / ``reliability:end`` markers. Extra
-arguments after ``--`` go to pytest.
+part of the document between the ``reliability:begin`` / ``reliability:end`` markers
+(``reliability-soak:...`` for ``--soak``). Extra arguments after ``--`` go to pytest.
 """
 
 from __future__ import annotations
@@ -22,7 +22,10 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-BEGIN, END = "<!-- reliability:begin -->", "<!-- reliability:end -->"
+MARKERS = {
+    "ci": ("<!-- reliability:begin -->", "<!-- reliability:end -->"),
+    "soak": ("<!-- reliability-soak:begin -->", "<!-- reliability-soak:end -->"),
+}
 
 
 class Outcomes:
@@ -54,14 +57,17 @@ def table(counts, peaks, outcomes: dict[str, int], *, mode: str, seconds: float)
         ("FCL distance queries", c("fcl_distance_queries", 0)),
         ("tip steps checked against max_speed × time_step", c("tip_steps_checked", 0)),
         (
-            "**violations found** (limits, clearance, velocity, timing, determinism)",
+            "**violations found** (limits, clearance, velocity, timing, tip speed, determinism)",
             f"**{c('violations', 0)}**",
         ),
         (
-            "tip steps over the bound + 0.1 mm (known planner bug, xfail)",
+            "tip steps over max_speed × time_step + the scene's tolerance",
             c("tip_overshoot_steps", 0),
         ),
-        ("largest tip overshoot [mm]", "-" if over is None else f"{1e3 * over:.2f}"),
+        (
+            "largest tip step beyond max_speed × time_step [mm]",
+            "-" if over is None else f"{1e3 * over:.2f}",
+        ),
         ("bad inputs tried (files, API values, command lines)", c("bad_inputs", 0)),
         *(
             (f"  {k.removeprefix('bad_inputs_').replace('_', ' ')}", v)
@@ -113,10 +119,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("\n" + text)
     if args.write is not None:
+        begin, end = MARKERS["soak" if args.soak else "ci"]
         doc = args.write.read_text(encoding="utf-8")
-        head, rest = doc.split(BEGIN, 1)
-        _, tail = rest.split(END, 1)
-        args.write.write_text(f"{head}{BEGIN}\n{text}\n{END}{tail}", encoding="utf-8")
+        head, rest = doc.split(begin, 1)
+        _, tail = rest.split(end, 1)
+        args.write.write_text(f"{head}{begin}\n{text}\n{end}{tail}", encoding="utf-8")
         print(f"wrote {args.write}")
     return int(rc)
 

@@ -27,11 +27,9 @@ PEAKS: dict[str, float] = {}
 #: issue's bound: the IK's landing error, which the planner bounds by that tolerance). Kept for
 #: scenes without one.
 TIP_TOLERANCE = 1e-3
-#: The planner does not bound the tip's step yet (planner._Run.step accepts an IK result whose tip
-#: lands far from the step's target once it makes some progress; regression
-#: ``tip-overshoot-moving-sphere``, xfail in test_robust_regressions.py). While True, a step over
-#: the bound is counted (``tip_overshoot_steps``) instead of failing the property tests; set it to
-#: False when that test passes.
+#: Whether the tip's bound is waived (counted, not failed). It was, while the planner let the tip
+#: outrun max_speed (regression ``tip-overshoot-moving-sphere``, fixed in b4b2c02); set it back to
+#: True only with an xfail test that shows the bug.
 TIP_BOUND_KNOWN_BROKEN = False
 #: Where failing generated cases are saved (copy one to regressions/ to keep it).
 FAILURES = Path(__file__).resolve().parents[2] / "out" / "robustness" / "failures"
