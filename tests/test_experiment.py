@@ -22,8 +22,9 @@ def test_extended_run_reaches_every_goal_with_no_violation():
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known: from the wrapped coil the planner stalls on the "
-    "first goal (FABRIK cannot uncoil the base part; see issue 3 note)",
+    reason="known: from the wrapped coil the planner reaches the point in front of the "
+    "opening, then stalls (the slack ends in a curl by the base with its joints at their "
+    "limits; see docs/algorithm.md, Known limits)",
 )
 def test_wrapped_run_reaches_every_goal():
     scene = cavity("wrapped")
@@ -34,5 +35,6 @@ def test_wrapped_run_reaches_every_goal():
 def test_wrapped_run_is_safe_even_when_blocked():
     scene = cavity("wrapped")
     traj = vofabrik.plan(scene)
+    assert traj.goals[0].status.value == "reached"  # in front of the opening (the relaxed seeds)
     report = vofabrik.check(scene, traj)
     assert not [v for v in report.violations if v.kind.value != "goal"], report.summary()
