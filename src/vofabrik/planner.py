@@ -21,6 +21,7 @@ import numpy as np
 
 from vofabrik import safety, seed, tip_vo, vo
 from vofabrik.errors import InvalidInputError
+from vofabrik.geometry import grid
 from vofabrik.geometry.cover import segment_spheres
 from vofabrik.geometry.distance import point_segment
 from vofabrik.robot.collision_model import CollisionModel
@@ -65,6 +66,8 @@ NEAR = 0.3
 CANDIDATES = 6
 #: Further tip velocities tried that waive the berth (in openings narrower than the berth).
 CANDIDATES_NO_BERTH = 2
+#: Cell side of the grid over the static spheres [m].
+GRID_CELL = 0.15
 #: Largest gap between the spheres that cover a moving sphere's sweep over a step [m].
 SWEEP_SPACING = 0.02
 
@@ -78,16 +81,31 @@ class _Arrays:
     radii: np.ndarray
     velocities: np.ndarray
     moving: np.ndarray
+    #: Grid over the static spheres (see :func:`vofabrik.geometry.grid.build`).
+    grid_geo: np.ndarray
+    grid_start: np.ndarray
+    grid_items: np.ndarray
+    grid_cell: float
+    static_r_max: float
 
 
 def _arrays(scene: Scene) -> _Arrays:
     s = scene.spheres
+    centers = np.ascontiguousarray(s.centers)
+    radii = np.ascontiguousarray(s.radii)
+    static = np.flatnonzero(~np.asarray(s.moving, dtype=bool))
+    geo, start, items, cell = grid.build(np.ascontiguousarray(centers[static]), GRID_CELL)
     return _Arrays(
         cm=CollisionModel.from_robot(scene.robot),
-        centers=np.ascontiguousarray(s.centers),
-        radii=np.ascontiguousarray(s.radii),
+        centers=centers,
+        radii=radii,
         velocities=np.ascontiguousarray(s.velocities),
         moving=np.flatnonzero(s.moving),
+        grid_geo=geo,
+        grid_start=start,
+        grid_items=np.ascontiguousarray(static[items]),
+        grid_cell=float(cell),
+        static_r_max=float(radii[static].max()) if len(static) else 0.0,
     )
 
 
@@ -153,7 +171,7 @@ class _Run:
     def near(self, q: np.ndarray, t: float, distance: float) -> np.ndarray:
         """Indices of the spheres within ``distance`` of the arm at ``q`` over the step."""
         r, c, a = self.robot, self.robot.capsules, self.arr
-        return safety.near_spheres(
+        return safety.near_spheres_grid(
             r.origins,
             r.axes,
             c.frame,
@@ -167,6 +185,12 @@ class _Run:
             t,
             self.ts,
             distance,
+            a.grid_geo,
+            a.grid_start,
+            a.grid_items,
+            a.grid_cell,
+            a.static_r_max,
+            a.moving,
         )
 
     def motion(

@@ -286,6 +286,80 @@ def near_spheres(
 
 
 @njit(cache=True)
+def near_spheres_grid(
+    origins,
+    axes,
+    cap_frame,
+    cap_a,
+    cap_b,
+    cap_r,
+    q,
+    obs_c,
+    obs_r,
+    obs_v,
+    t,
+    duration,
+    distance,
+    geo,
+    start,
+    items,
+    cell,
+    r_max,
+    moving,
+):
+    """:func:`near_spheres` with the static spheres found through a grid (same result).
+
+    ``geo``, ``start``, ``items``, ``cell``: a :func:`vofabrik.geometry.grid.build` grid over the
+    static spheres (``items`` holding their indices into ``obs_c``), ``r_max`` their largest
+    radius; ``moving``: indices of the moving spheres, tested one by one.
+    """
+    F = frames(origins, axes, q)
+    a = transform_points(F, cap_frame, cap_a)
+    b = transform_points(F, cap_frame, cap_b)
+    m = cap_r.shape[0]
+    n_obs = obs_c.shape[0]
+    seen = np.zeros(n_obs, dtype=np.bool_)
+    keep = np.empty(n_obs, dtype=np.int64)
+    count = 0
+    dims = np.array([int(geo[3]), int(geo[4]), int(geo[5])])
+    lo_c = np.empty(3, dtype=np.int64)
+    hi_c = np.empty(3, dtype=np.int64)
+    for i in range(m):
+        grow = cap_r[i] + distance + r_max + 1e-9
+        for r in range(3):
+            lo = min(a[i, r], b[i, r]) - grow
+            hi = max(a[i, r], b[i, r]) + grow
+            lo_c[r] = max(0, int(np.floor((lo - geo[r]) / cell)))
+            hi_c[r] = min(dims[r] - 1, int(np.floor((hi - geo[r]) / cell)))
+        for cx in range(lo_c[0], hi_c[0] + 1):
+            for cy in range(lo_c[1], hi_c[1] + 1):
+                for cz in range(lo_c[2], hi_c[2] + 1):
+                    key = (cx * dims[1] + cy) * dims[2] + cz
+                    for s in range(start[key], start[key + 1]):
+                        k = items[s]
+                        if seen[k]:
+                            continue
+                        slack = distance + obs_r[k] + 0.0 * duration
+                        if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= slack:
+                            seen[k] = True
+                            keep[count] = k
+                            count += 1
+    c = np.empty(3)
+    for kk in range(moving.shape[0]):
+        k = moving[kk]
+        for r in range(3):
+            c[r] = obs_c[k, r] + t * obs_v[k, r]
+        vk = np.sqrt(obs_v[k, 0] ** 2 + obs_v[k, 1] ** 2 + obs_v[k, 2] ** 2)
+        slack = distance + obs_r[k] + vk * duration
+        for i in range(m):
+            if point_segment(c, a[i], b[i]) - cap_r[i] <= slack:
+                keep[count] = k
+                count += 1
+                break
+    return np.sort(keep[:count])
+
+
+@njit(cache=True)
 def motion_bound(q0: np.ndarray, q1: np.ndarray, reach: np.ndarray) -> float:
     """Bound on how far any point of the arm moves along ``q0 → q1`` [m]."""
     disp = 0.0
