@@ -73,7 +73,7 @@ def motion_substeps(
 
 @njit(cache=True)
 def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
-    """Per capsule, the spheres whose surface is within ``slack`` of it (CSR: start, index)."""
+    """Per capsule ``i``, the spheres whose surface is within ``slack[i]`` of it (CSR)."""
     m = cap_r.shape[0]
     start = np.zeros(m + 1, dtype=np.int64)
     idx = np.empty(m * obs_c.shape[0], dtype=np.int64)
@@ -82,11 +82,11 @@ def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
         mid = 0.5 * (a[i] + b[i])
         half = 0.5 * np.sqrt(np.sum((b[i] - a[i]) ** 2))
         for k in range(obs_c.shape[0]):
-            lim = half + cap_r[i] + obs_r[k] + slack
+            lim = half + cap_r[i] + obs_r[k] + slack[i]
             e0, e1, e2 = obs_c[k, 0] - mid[0], obs_c[k, 1] - mid[1], obs_c[k, 2] - mid[2]
             if e0 * e0 + e1 * e1 + e2 * e2 > lim * lim:
                 continue
-            if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] - obs_r[k] <= slack:
+            if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] - obs_r[k] <= slack[i]:
                 idx[count] = k
                 count += 1
         start[i + 1] = count
@@ -213,7 +213,8 @@ def motion_clearance(
     F = frames(origins, axes, q0)
     a = transform_points(F, cap_frame, cap_a)
     b = transform_points(F, cap_frame, cap_b)
-    start, idx = _capsule_lists(a, b, cap_r, c, obs_r, 2.0 * bound + need)
+    # capsule i and a sphere close in by at most bnd[i] + obs_move over the motion
+    start, idx = _capsule_lists(a, b, cap_r, c, obs_r, bnd + (obs_move + need))
     floor = need - 0.5 * resolution
     best = np.inf
     u = 0.0
