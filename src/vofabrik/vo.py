@@ -63,16 +63,20 @@ def _joint_intervals(
     deltas: np.ndarray,
     cand: np.ndarray,
     n_cand: int,
+    buf: np.ndarray,
 ) -> int:
     """Forbidden intervals of frame ``f``'s link rotating about joint frame ``T``; returns count.
 
-    Only the obstacle spheres ``cand[:n_cand]`` (those near the pivot) are considered.
+    Only the obstacle spheres ``cand[:n_cand]`` (those near the pivot) are considered; ``buf``
+    is scratch space ``(8, 3)``.
     """
-    p = T[:3, 3].copy()
-    a = np.empty(3)
+    p = buf[0]
+    a = buf[1]
+    v = buf[2]
+    x = buf[3]
+    for r in range(3):
+        p[r] = T[r, 3]
     _rot(T, axis_local, a)
-    v = np.empty(3)
-    x = np.empty(3)
     m = 0
     last_placed = cover_start[f - 1]  # covers of frames 0 .. f-2 (non-adjacent, placed)
     for it in range(item_start[f], item_start[f + 1]):
@@ -134,6 +138,7 @@ def _lookahead_intervals(
     n_cand: int,
     cand_h: np.ndarray,
     cand_rad: np.ndarray,
+    buf: np.ndarray,
 ) -> int:
     """Add the intervals of the grandchild link (frame ``g``), held at its current angle.
 
@@ -145,12 +150,14 @@ def _lookahead_intervals(
     joint's axis; a cover sphere circles the axis at fixed coordinates, so a candidate farther
     than the two radii from that circle yields no interval and is skipped.
     """
-    p = T[:3, 3].copy()
-    a = np.empty(3)
+    p = buf[4]
+    a = buf[5]
+    xw = buf[6]
+    loc = buf[7]
+    x = buf[3]
+    for r in range(3):
+        p[r] = T[r, 3]
     _rot(T, axis_local, a)
-    xw = np.empty(3)
-    loc = np.empty(3)
-    x = np.empty(3)
     for i in range(cover_start[g], cover_start[g + 1]):
         _rot(F_grand, cover_local[i], xw)  # now, in the base frame
         for r in range(3):
@@ -231,6 +238,7 @@ def vo_forward_pass(
     cand_h = np.empty(obs_c.shape[0])
     cand_rad = np.empty(obs_c.shape[0])
     ax = np.empty(3)
+    buf = np.empty((8, 3))
     cover_max = 0.0
     for i in range(cover_r.shape[0]):
         cover_max = max(cover_max, cover_r[i])
@@ -277,6 +285,7 @@ def vo_forward_pass(
             deltas,
             cand,
             n_cand,
+            buf,
         )
         ok = False
         if j + 2 <= n:
@@ -300,6 +309,7 @@ def vo_forward_pass(
                 n_cand,
                 cand_h,
                 cand_rad,
+                buf,
             )
             if more > count:
                 plo, phi, ok = free_piece(lo[j], hi[j], q_ref[j], phis, deltas, more, PAD)
