@@ -409,7 +409,8 @@ def check(
     for k in range(len(Q) - 1):
         lev = np.maximum(levers[k], levers[k + 1])
         move = float(np.abs(Q[k + 1] - Q[k]) @ lev) + speed * (T[k + 1] - T[k])
-        n_subs.append(max(1.0, math.ceil(move / res)) if math.isfinite(move) else math.inf)
+        steps = move / res
+        n_subs.append(max(1.0, math.ceil(steps)) if math.isfinite(steps) else math.inf)
     total = len(Q) + sum(n - 1 for n in n_subs)
     if not total <= max_samples:
         raise VofabrikError(

@@ -17,6 +17,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -350,7 +351,10 @@ def plan_and_check(d: Path, capsys, kind: str) -> None:
         shutil.copytree(d, os.environ["FZTRACE"] + ".last", dirs_exist_ok=True)
     rc, stdout, err = run_cli(argv, capsys)
     assert_answered(rc, err, argv)
-    assert rc != 2 or "max_samples" in err, err  # our own output must be readable
+    # our own output must be readable; the check may refuse a robot it cannot check: more
+    # configurations than max_samples, or a URDF that Pinocchio (urdfdom, stricter than our
+    # reader: e.g. <limit> without effort) refuses
+    assert rc != 2 or "max_samples" in err or "with Pinocchio" in err, err
     assert "collision" not in stdout and "limit" not in stdout, stdout  # no violation
 
 
@@ -451,6 +455,43 @@ def test_unwritable_output_is_a_clear_error(seed_dir, capsys, tmp_path):
         rc, _, err = run_cli(argv, capsys)
         assert rc == 2, err
         assert_answered(rc, err, argv)
+
+
+def _scene_with(path: tuple, value: object) -> dict:
+    data = copy.deepcopy(SCENE)
+    node: Any = data
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return data
+
+
+@pytest.mark.parametrize(
+    ("scene", "trajectory_change"),
+    [
+        (_scene_with(("obstacles", 4, "type"), []), None),  # unhashable type: a traceback
+        (_scene_with(("obstacles", 4, "points", 0, 0), 10**30), None),  # int64 voxel overflow
+        (_scene_with(("robot",), "arm.urdf"), ("points", 0, "positions", 0, 1e308)),  # inf steps
+    ],
+    ids=["type-is-a-list", "point-at-1e30", "position-1e308"],
+)
+def test_soak_findings_are_answered(scene, trajectory_change, seed_dir, tmp_path, capsys):
+    """Inputs the soak run found crashing (now clear errors), kept."""
+    tally.bad_input("soak_findings")
+    _write_seed(tmp_path)
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene), encoding="utf-8")
+    if trajectory_change is None:
+        plan_and_check(tmp_path, capsys, "scene_yaml")
+        return
+    data: Any = json.loads((seed_dir / "traj.json").read_text(encoding="utf-8"))
+    node = data
+    for key in trajectory_change[:-2]:
+        node = node[key]
+    node[trajectory_change[-2]] = trajectory_change[-1]
+    (tmp_path / "traj.json").write_text(json.dumps(data), encoding="utf-8")
+    argv = ["check", str(tmp_path / "scene.yaml"), str(tmp_path / "traj.json")]
+    rc, _, err = run_cli(argv, capsys)
+    assert_answered(rc, err, argv)
 
 
 # ---- real processes ---------------------------------------------------------------------------

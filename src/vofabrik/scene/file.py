@@ -186,7 +186,7 @@ def _obstacle(r: _Reader, i: int, item: object) -> Obstacle:
     if not isinstance(item, dict):
         raise r.fail(f, item, "expected a mapping")
     kind = item.get("type", "sphere")
-    if kind not in SHAPE_KEYS:
+    if not isinstance(kind, str) or kind not in SHAPE_KEYS:
         raise r.fail(f"{f}.type", kind, f"unknown type; valid: {', '.join(SHAPE_KEYS)}")
     r.keys(f, item, SHAPE_KEYS[kind])
     cell = r.number(f"{f}.cell", item.get("cell", DEFAULT_CELL), minimum=0.0, strict=True)

@@ -45,6 +45,15 @@ def _size(name: str, value: object, *, positive: bool = False) -> float:
     return v
 
 
+def _voxel_range(name: str, points: np.ndarray, voxel: float) -> None:
+    """The voxel grid indexes points with 64-bit integers: refuse points beyond its range."""
+    far = float(np.max(np.abs(points), initial=0.0))
+    if not far / voxel < 2.0**52:
+        raise InvalidInputError(
+            name, far, f"a point this far from the origin is beyond the grid of voxel {voxel} m"
+        )
+
+
 def _cover_limit(name: str, value: object, count: float) -> None:
     if not count <= MAX_COVER:
         raise InvalidInputError(
@@ -157,6 +166,7 @@ class PointCloud(Obstacle):
         object.__setattr__(self, "points", _ro(pts, None, "points"))
         object.__setattr__(self, "radius", _size("radius", self.radius))
         object.__setattr__(self, "voxel", _size("voxel", self.voxel, positive=True))
+        _voxel_range("points", self.points, self.voxel)
 
     def spheres(self) -> tuple[np.ndarray, np.ndarray]:
         return voxel_spheres(self.points, self.radius, self.voxel)
@@ -188,6 +198,7 @@ class Mesh(Obstacle):
         faces.setflags(write=False)
         object.__setattr__(self, "faces", faces)
         object.__setattr__(self, "voxel", _size("voxel", self.voxel, positive=True))
+        _voxel_range("vertices", self.vertices, self.voxel)
         # spheres() samples about (k + 1)² / 2 points per triangle, k = longest side / (voxel / 2)
         tri = self.vertices[faces]  # (f, 3, 3)
         longest = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1, initial=0.0)
