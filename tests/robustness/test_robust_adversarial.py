@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -399,9 +401,12 @@ def test_non_finite_value_is_an_error_naming_the_field(what, make, bad):
     ("make", "match"),
     [
         (lambda a: Sphere([1, 0, 0], -0.1), "radius"),
+        (lambda a: Sphere([0, 0, 1e20], 0.1), "within"),
+        (lambda a: PointCloud([[0, 0, 0], [2e5, 0, 0]]), "within"),
+        (lambda a: Box([0, 0, 0], [1e6, 0.1, 0.1], cell=1e4), "within"),
         (lambda a: Box([1, 0, 0], [0.1, -0.1, 0.1]), "size"),
         (lambda a: Box([1, 0, 0], [1e3, 1e3, 1e3]), "cover"),
-        (lambda a: Capsule([0, 0, 0], [1e9, 0, 0], 0.1), "cover"),
+        (lambda a: Capsule([0, 0, 0], [1e5, 0, 0], 0.1, cell=1e-3), "cover"),
         (lambda a: Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 3]]), "faces"),
         (lambda a: Scene(a, np.zeros(6), "abc"), "goals"),
         (lambda a: Scene(a, np.zeros(6), [[0.5, 0, 0]], time_step="fast"), "time_step"),
@@ -438,3 +443,35 @@ def test_plan_refuses_a_bad_resolution(resolution):
         vofabrik.plan(
             Scene(arm, np.zeros(6), [[0.86, 0.08, 0.0]], max_steps=3), resolution=resolution
         )
+
+
+_GRID = """
+import numpy as np
+from vofabrik.geometry import grid
+centers = np.array({centers!r}, dtype=np.float64)
+geo, start, items, cell = grid.build(centers, 0.15)
+assert sorted(items.tolist()) == list(range(len(centers))) and start[-1] == len(centers), geo
+print("ok")
+"""
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="core: geometry.grid.build converts (hi - lo) / cell to int64 and multiplies the three "
+    "dims without a bound: spheres 1e20 m apart overflow the conversion (segfault, planner._arrays)"
+    ", three 1e7 m apart overflow the product (ValueError: negative dimensions); scenes now refuse "
+    "obstacles beyond 1e5 m, so the planner no longer meets it",
+)
+@pytest.mark.parametrize(
+    "centers",
+    [[[0.0, 0.0, 0.0], [0.0, 0.0, 1e20]], [[1e7, 0.0, 0.0], [0.0, 1e7, 0.0], [0.0, 0.0, 1e7]]],
+    ids=["1e20-apart-segfault", "1e7-on-three-axes-negative-dimensions"],
+)
+def test_the_planner_grid_survives_far_apart_spheres(centers):
+    p = subprocess.run(
+        [sys.executable, "-c", _GRID.format(centers=centers)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr[-800:]

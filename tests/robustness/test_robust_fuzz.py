@@ -337,6 +337,8 @@ def plan_and_check(d: Path, capsys, kind: str) -> None:
     out = d / "out.json"
     out.unlink(missing_ok=True)
     argv = ["plan", str(d / "scene.yaml"), "-o", str(out)]
+    if os.environ.get("FZTRACE"):  # debugging aid: the input about to run, should it crash hard
+        (Path(os.environ["FZTRACE"] + ".pre.yaml")).write_bytes((d / "scene.yaml").read_bytes())
     rc, _, err = run_cli(argv, capsys)
     assert_answered(rc, err, argv)
     if rc == 2:

@@ -13,6 +13,9 @@ from vofabrik.geometry.cover import box_spheres, rpy_matrix, segment_spheres, vo
 
 #: Default largest cell of a sphere cover [m].
 DEFAULT_CELL = 0.05
+#: Largest distance of an obstacle point from the base [m]: farther is surely a mistake (and
+#: overflows the 64-bit indices of the planner's grids).
+MAX_COORDINATE = 1e5
 #: Most spheres one obstacle's cover may need (a finer cell or a bigger shape is refused, rather
 #: than allocating without bound).
 MAX_COVER = 1_000_000
@@ -29,6 +32,17 @@ def _ro(a: object, shape: tuple[int, ...] | None = None, name: str = "value") ->
     if not np.all(np.isfinite(out)):
         raise InvalidInputError(name, a, "must be finite")
     out.setflags(write=False)
+    return out
+
+
+def _position(a: object, shape: tuple[int, ...] | None, name: str) -> np.ndarray:
+    """:func:`_ro`, and every coordinate within :data:`MAX_COORDINATE` of the base."""
+    out = _ro(a, shape, name)
+    far = float(np.max(np.abs(out), initial=0.0))
+    if far > MAX_COORDINATE:
+        raise InvalidInputError(
+            name, a if out.size <= 3 else far, f"must lie within {MAX_COORDINATE:g} m of the base"
+        )
     return out
 
 
@@ -88,7 +102,7 @@ class Sphere(Obstacle):
     kind: ClassVar[str] = "sphere"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "center", _ro(self.center, (3,), "center"))
+        object.__setattr__(self, "center", _position(self.center, (3,), "center"))
         object.__setattr__(self, "radius", _size("radius", self.radius))
         object.__setattr__(self, "speed", _ro(self.speed, (3,), "velocity"))
 
@@ -113,6 +127,7 @@ class Box(Obstacle):
     def __post_init__(self) -> None:
         for name in ("center", "size", "rpy"):
             object.__setattr__(self, name, _ro(getattr(self, name), (3,), name))
+        _position(np.abs(self.center) + 0.5 * self.size, (3,), "size")  # beyond its corners
         if np.any(self.size < 0):
             raise InvalidInputError("size", self.size.tolist(), "sides must be >= 0")
         object.__setattr__(self, "cell", _size("cell", self.cell, positive=True))
@@ -138,8 +153,8 @@ class Capsule(Obstacle):
     kind: ClassVar[str] = "capsule"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "a", _ro(self.a, (3,), "a"))
-        object.__setattr__(self, "b", _ro(self.b, (3,), "b"))
+        object.__setattr__(self, "a", _position(self.a, (3,), "a"))
+        object.__setattr__(self, "b", _position(self.b, (3,), "b"))
         object.__setattr__(self, "radius", _size("radius", self.radius))
         object.__setattr__(self, "cell", _size("cell", self.cell, positive=True))
         _cover_limit("cell", self.cell, float(np.linalg.norm(self.b - self.a)) / self.cell + 1)
@@ -163,7 +178,7 @@ class PointCloud(Obstacle):
             pts = np.asarray(self.points, dtype=np.float64).reshape(-1, 3)
         except (TypeError, ValueError):
             raise InvalidInputError("points", self.points, "expected [[x, y, z], ...]") from None
-        object.__setattr__(self, "points", _ro(pts, None, "points"))
+        object.__setattr__(self, "points", _position(pts, None, "points"))
         object.__setattr__(self, "radius", _size("radius", self.radius))
         object.__setattr__(self, "voxel", _size("voxel", self.voxel, positive=True))
         _voxel_range("points", self.points, self.voxel)
@@ -190,7 +205,7 @@ class Mesh(Obstacle):
             raise InvalidInputError(
                 "faces", self.faces, "expected (v, 3) and (f, 3) arrays"
             ) from None
-        object.__setattr__(self, "vertices", _ro(verts, None, "vertices"))
+        object.__setattr__(self, "vertices", _position(verts, None, "vertices"))
         if faces.size and (faces.min() < 0 or faces.max() >= len(verts)):
             raise InvalidInputError(
                 "faces", int(faces.max()), f"index outside {len(verts)} vertices"
