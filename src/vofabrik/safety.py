@@ -330,8 +330,9 @@ def near_spheres_grid(
         for r in range(3):
             lo = min(a[i, r], b[i, r]) - grow
             hi = max(a[i, r], b[i, r]) + grow
-            lo_c[r] = max(0, int(np.floor((lo - geo[r]) / cell)))
-            hi_c[r] = min(dims[r] - 1, int(np.floor((hi - geo[r]) / cell)))
+            top = float(dims[r] - 1)  # clamp in floating point: no integer overflow
+            lo_c[r] = int(min(top, max(0.0, np.floor((lo - geo[r]) / cell))))
+            hi_c[r] = int(min(top, max(-1.0, np.floor((hi - geo[r]) / cell))))
         for cx in range(lo_c[0], hi_c[0] + 1):
             for cy in range(lo_c[1], hi_c[1] + 1):
                 for cz in range(lo_c[2], hi_c[2] + 1):

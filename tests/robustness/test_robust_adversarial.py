@@ -455,17 +455,14 @@ print("ok")
 """
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core: geometry.grid.build converts (hi - lo) / cell to int64 and multiplies the three "
-    "dims without a bound: spheres 1e20 m apart overflow the conversion (segfault, planner._arrays)"
-    ", three 1e7 m apart overflow the product (ValueError: negative dimensions); scenes now refuse "
-    "obstacles beyond 1e5 m, so the planner no longer meets it",
-)
 @pytest.mark.parametrize(
     "centers",
-    [[[0.0, 0.0, 0.0], [0.0, 0.0, 1e20]], [[1e7, 0.0, 0.0], [0.0, 1e7, 0.0], [0.0, 0.0, 1e7]]],
-    ids=["1e20-apart-segfault", "1e7-on-three-axes-negative-dimensions"],
+    [
+        [[0.0, 0.0, 0.0], [0.0, 0.0, 1e20]],
+        [[1e7, 0.0, 0.0], [0.0, 1e7, 0.0], [0.0, 0.0, 1e7]],
+        [[0.0, 0.0, 0.0], [0.0, 0.0, 1e300]],
+    ],
+    ids=["1e20-apart", "1e7-on-three-axes", "1e300-apart"],
 )
 def test_the_planner_grid_survives_far_apart_spheres(centers):
     p = subprocess.run(

@@ -30,14 +30,17 @@ def build(centers: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray, np.
             lo[r] = centers[:, r].min()
             hi[r] = centers[:, r].max()
     dims = np.ones(3, dtype=np.int64)
-    while True:
-        total = 1
+    while True:  # cells per axis counted in floating point first: no integer overflow
+        total_f = 1.0
         for r in range(3):
-            dims[r] = int((hi[r] - lo[r]) / cell) + 1
-            total *= dims[r]
-        if total <= MAX_CELLS:
+            total_f *= np.floor((hi[r] - lo[r]) / cell) + 1.0
+        if total_f <= MAX_CELLS:
             break
         cell *= 2.0
+    total = 1
+    for r in range(3):
+        dims[r] = int(np.floor((hi[r] - lo[r]) / cell)) + 1
+        total *= dims[r]
     count = np.zeros(total + 1, dtype=np.int64)
     key = np.empty(m, dtype=np.int64)
     for i in range(m):
