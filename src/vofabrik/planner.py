@@ -140,6 +140,18 @@ def _tip_gap(robot: Robot) -> float:
     return max(0.0, float(min(gaps)))
 
 
+@dataclass(frozen=True)
+class _StepSetup:
+    """What every IK try of one step shares: its start, range, obstacles and joint positions."""
+
+    q: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    obs_c: np.ndarray
+    obs_r: np.ndarray
+    points: np.ndarray
+
+
 class _Run:
     """State of one planning run."""
 
@@ -276,21 +288,18 @@ class _Run:
             CANDIDATES_NO_BERTH,
         )
 
-    def ik(
-        self,
-        q: np.ndarray,
-        target: np.ndarray,
-        t: float,
-        near: np.ndarray,
-        tip_weight: float = 0.0,
-        relax: float = 0.0,
-    ):
-        """One IK solve of the step towards ``target`` (see :data:`VARIANTS` for ``relax``)."""
+    def setup(self, q: np.ndarray, t: float, near: np.ndarray) -> _StepSetup:
+        """What every IK try of the step from ``q`` at time ``t`` shares."""
         lo, hi = self.range_for(q)
         oc, orr = _interval_spheres(self.arr, near, t, t + self.ts)
+        return _StepSetup(q, lo, hi, oc, orr, self.robot.forward_kinematics(q))
+
+    def ik(self, st: _StepSetup, target: np.ndarray, tip_weight: float = 0.0, relax: float = 0.0):
+        """One IK solve of the step towards ``target`` (see :data:`VARIANTS` for ``relax``)."""
+        q, lo, hi, oc, orr = st.q, st.lo, st.hi, st.obs_c, st.obs_r
         r, cm = self.robot, self.arr.cm
         q_init = q
-        if seed.is_straight_retraction(r.forward_kinematics(q), target):
+        if seed.is_straight_retraction(st.points, target):
             q_init = seed.straight_seed(r, q, lo, hi)
         elif relax != 0.0:
             ramp = np.arange(1, len(q) + 1) / len(q)
@@ -330,6 +339,7 @@ class _Run:
         tip = self.tip(q)
         dist = float(np.linalg.norm(goal - tip))
         near = self.near(q, t, NEAR)
+        st = self.setup(q, t, near)
         iters = 0
         tries = [
             (v, scale, w, k)
@@ -339,7 +349,7 @@ class _Run:
         ]
         for n_try, (v, scale, w, k) in enumerate(tries):
             target = tip + v * self.ts * scale
-            q_new, it, _, found = self.ik(q, target, t, near, tip_weight=w, relax=k)
+            q_new, it, _, found = self.ik(st, target, tip_weight=w, relax=k)
             iters += int(it)
             if not found:
                 continue
@@ -371,9 +381,7 @@ class _Run:
         flee = tip + (away / norm if norm > 0 else away) * self.scene.max_speed * self.ts * 10
         for v in self.velocities(tip, flee, t, near):
             for scale in STEP_SCALES:
-                q_new, it, _, found = self.ik(
-                    q, tip + v * self.ts * scale, t, near, tip_weight=TIP_WEIGHTS[0]
-                )
+                q_new, it, _, found = self.ik(st, tip + v * self.ts * scale, TIP_WEIGHTS[0])
                 iters += int(it)
                 if found and float(np.linalg.norm(self.tip(q_new) - tip)) <= self.tip_step:
                     clear, sub = self.motion(q, q_new, t, near)
