@@ -83,7 +83,7 @@ CANDIDATES_NO_BERTH = 2
 #: Weight of the orientation's pulls in an oriented step's IK (see ``vo_orient``).
 ORIENT_WEIGHT = 4.0
 #: Cell side of the grid over the static spheres [m].
-GRID_CELL = 0.15
+GRID_CELL = 0.1
 #: Largest gap between the spheres that cover a moving sphere's sweep over a step [m].
 SWEEP_SPACING = 0.02
 #: With ``relieve``: a variant replaces the first that passes only if it makes at least this
@@ -263,7 +263,8 @@ class _Run:
         """The scene's arrays at ``near`` (kept for the last ``near`` asked, the step's)."""
         sl, a = self._slices, self.arr
         if sl is None or sl.near is not near or sl.arr is not a:
-            sl = _NearSlices(near, a, a.centers[near], a.radii[near], a.velocities[near])
+            c, r, v = safety.gather_spheres(near, a.centers, a.radii, a.velocities)
+            sl = _NearSlices(near, a, c, r, v)
             self._slices = sl
         return sl
 
@@ -317,11 +318,14 @@ class _Run:
             reuse = True
         sl = self.sliced(near) if reuse else None  # type: ignore[arg-type]
         # the end configuration first: one query that rejects most failing moves cheaply
+        static = len(a.moving) == 0
         if sl is not None:
-            end_c, end_r = sl.centers + t1 * sl.velocities, sl.radii
+            end_c, end_r = sl.centers if static else sl.centers + t1 * sl.velocities, sl.radii
         else:
             end = self.near(q1, t1, self.need)
-            end_c, end_r = a.centers[end] + t1 * a.velocities[end], a.radii[end]
+            end_c, end_r, end_v = safety.gather_spheres(end, a.centers, a.radii, a.velocities)
+            if not static:
+                end_c = end_c + t1 * end_v
         d_end = safety.clearance(
             r.origins, r.axes, c.frame, c.a, c.b, c.radius, q1, end_c, end_r, np.inf
         )[0]
@@ -330,8 +334,11 @@ class _Run:
         if sl is not None:
             idx_c, idx_r, idx_v = sl.centers, sl.radii, sl.velocities
         else:
-            idx = self.near(q0, t0, 2.0 * bound + self.need + self.res)
-            idx_c, idx_r, idx_v = a.centers[idx], a.radii[idx], a.velocities[idx]
+            # static: each capsule's list (spheres within its bound plus `need`, at q0) lies
+            # within `bound + need` of the arm at q0, the same lists as from a wider query
+            reach = bound + self.need + 1e-9 if static else 2.0 * bound + self.need + self.res
+            idx = self.near(q0, t0, reach)
+            idx_c, idx_r, idx_v = safety.gather_spheres(idx, a.centers, a.radii, a.velocities)
         d, n = safety.motion_clearance(
             r.origins,
             r.axes,
@@ -376,7 +383,7 @@ class _Run:
             v_pref,
             tip_vo.DIRECTIONS,
             tip_vo.SPEEDS,
-            cs + t * vs,
+            cs if len(a.moving) == 0 else cs + t * vs,
             vs,
             rs,
             inflate,
@@ -471,10 +478,10 @@ class _Run:
 
     def step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """One planning step from ``q`` at time ``t``: (new q, status, figures) or None."""
-        tip = self.tip(q)
-        dist = _norm(goal - tip)
         near = self.near(q, t, NEAR)
         st = self.setup(q, t, near)
+        tip = st.points[-1]
+        dist = _norm(goal - tip)
         iters = 0
         tries = (
             (v, scale, w, k)

@@ -404,6 +404,24 @@ def near_spheres_grid(
 
 
 @njit(cache=True)
+def gather_spheres(
+    idx: np.ndarray, centers: np.ndarray, radii: np.ndarray, velocities: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``centers[idx]``, ``radii[idx]``, ``velocities[idx]`` as new contiguous arrays."""
+    k = idx.shape[0]
+    c = np.empty((k, 3))
+    r = np.empty(k)
+    v = np.empty((k, 3))
+    for s in range(k):
+        i = idx[s]
+        r[s] = radii[i]
+        for d in range(3):
+            c[s, d] = centers[i, d]
+            v[s, d] = velocities[i, d]
+    return c, r, v
+
+
+@njit(cache=True)
 def motion_bound(q0: np.ndarray, q1: np.ndarray, reach: np.ndarray) -> float:
     """Bound on how far any point of the arm moves along ``q0 → q1`` [m]."""
     disp = 0.0

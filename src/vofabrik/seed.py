@@ -12,6 +12,7 @@ is deterministic; it needs no knowledge of the scene.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from vofabrik.robot.model import Robot
 
@@ -29,23 +30,37 @@ def is_straight_retraction(points: np.ndarray, target: np.ndarray) -> bool:
 
 def straight_line(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
     """``(base, unit direction, length)`` when ``points`` ``(n + 1, 3)`` lie on one line."""
-    base, tip = points[0], points[-1]
-    line = tip - base
-    length = float(np.linalg.norm(line))
+    ok, base, u, length = _straight_line(np.ascontiguousarray(points, dtype=np.float64))
+    return (base, u, length) if ok else None
+
+
+@njit(cache=True)
+def _straight_line(points: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray, float]:
+    """:func:`straight_line`, compiled: ``(on one line, base, unit direction, length)``."""
+    m = points.shape[0]
+    base = points[0].copy()
+    line = points[m - 1] - base
+    length = np.sqrt(line[0] * line[0] + line[1] * line[1] + line[2] * line[2])
     if length < 1e-9:
-        return None
+        return False, base, line, length
     u = line / length
     # the middle node clearly off the line settles it cheaply (twice the tolerance: rounding
     # cannot make the full test below disagree)
-    w = points[len(points) // 2] - base
-    w_off = w - float(w.dot(u)) * u
-    if float(w_off.dot(w_off)) > (2e-6 * length) ** 2:
-        return None
-    rel = points - base
-    off = rel - np.outer(rel @ u, u)
-    if np.max(np.linalg.norm(off, axis=1)) > 1e-6 * length:
-        return None
-    return base, u, length
+    w = points[m // 2] - base
+    wu = w[0] * u[0] + w[1] * u[1] + w[2] * u[2]
+    off2 = 0.0
+    for r in range(3):
+        off2 += (w[r] - wu * u[r]) ** 2
+    if off2 > (2e-6 * length) ** 2:
+        return False, base, u, length
+    tol = 1e-6 * length
+    for k in range(m):
+        e0, e1, e2 = points[k, 0] - base[0], points[k, 1] - base[1], points[k, 2] - base[2]
+        h = e0 * u[0] + e1 * u[1] + e2 * u[2]
+        o0, o1, o2 = e0 - h * u[0], e1 - h * u[1], e2 - h * u[2]
+        if np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) > tol:
+            return False, base, u, length
+    return True, base, u, length
 
 
 def target_on_line(line: tuple[np.ndarray, np.ndarray, float], target: np.ndarray) -> bool:
