@@ -22,6 +22,7 @@ import numpy as np
 from vofabrik import bridge as bridge_
 from vofabrik import fallback as fallback_
 from vofabrik import goal as tipgoal
+from vofabrik import near as near_
 from vofabrik import safety, seed, tip_vo, vo, vo_orient
 from vofabrik.errors import InvalidInputError
 from vofabrik.geometry import grid
@@ -219,6 +220,16 @@ def _norm(x: np.ndarray) -> float:
 
 
 @dataclass(frozen=True)
+class _NearCache:
+    """A superset of the near spheres and where the capsules were (see :mod:`vofabrik.near`)."""
+
+    arr: _Arrays
+    ref_a: np.ndarray
+    ref_b: np.ndarray
+    superset: np.ndarray
+
+
+@dataclass(frozen=True)
 class _NearSlices:
     """The step's near spheres (an index array) sliced out of the scene's arrays, once."""
 
@@ -254,6 +265,7 @@ class _Run:
         cm = self.arr.cm
         self.berth = BERTH * float(cm.extent[-1] - cm.link_radius[-1])
         self._slices: _NearSlices | None = None
+        self._near_cache: _NearCache | None = None
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         r = self.robot
@@ -297,6 +309,31 @@ class _Run:
             a.static_r_max,
             a.moving,
         )
+
+    def step_near(self, q: np.ndarray, t: float) -> np.ndarray:
+        """``near(q, t, NEAR)``, the same array, from a superset kept across steps when the
+        scene is static (see :mod:`vofabrik.near`)."""
+        a = self.arr
+        if len(a.moving):
+            return self.near(q, t, NEAR)
+        r, c = self.robot, self.robot.capsules
+        cache = self._near_cache
+        if cache is None or cache.arr is not a:
+            cache = None
+        else:
+            idx, valid = near_.filter_superset(
+                r.origins, r.axes, c.frame, c.a, c.b, c.radius, q, a.centers, a.radii, NEAR,
+                cache.ref_a, cache.ref_b, cache.superset, near_.PAD,
+            )  # fmt: skip
+            if valid:
+                return idx
+        ref_a, ref_b = near_.capsule_segments(r.origins, r.axes, c.frame, c.a, c.b, q)
+        cache = _NearCache(a, ref_a, ref_b, self.near(q, t, NEAR + near_.PAD))
+        self._near_cache = cache
+        return near_.filter_superset(
+            r.origins, r.axes, c.frame, c.a, c.b, c.radius, q, a.centers, a.radii, NEAR,
+            ref_a, ref_b, cache.superset, near_.PAD,
+        )[0]  # fmt: skip
 
     def motion(
         self, q0: np.ndarray, q1: np.ndarray, t0: float, near: np.ndarray | None = None
@@ -478,7 +515,7 @@ class _Run:
 
     def step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """One planning step from ``q`` at time ``t``: (new q, status, figures) or None."""
-        near = self.near(q, t, NEAR)
+        near = self.step_near(q, t)
         st = self.setup(q, t, near)
         tip = st.points[-1]
         dist = _norm(goal - tip)
@@ -632,7 +669,7 @@ class _OrientedRun(_Run):
         ang = tipgoal.angle_error(spec, pose)
         step_ang = min(ang, self.turn_for(dist, ang))
         d_t, R_t = self.blend(pose, spec, step_ang)
-        near = self.near(q, t, NEAR)
+        near = self.step_near(q, t)
         st = self.setup(q, t, near)
         iters = 0
         tries = [
