@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import vofabrik
 from scenes import moving_sphere, snake8, sphere_on_path
-from vofabrik import GoalStatus
+from vofabrik import GoalStatus, planner
 from vofabrik.scene import Scene, Sphere
 
 pytest.importorskip("coal")
@@ -102,3 +104,26 @@ def test_same_scene_twice_gives_identical_trajectories():
     assert a.positions.tobytes() == b.positions.tobytes()
     assert a.times.tobytes() == b.times.tobytes()
     assert [g.status for g in a.goals] == [g.status for g in b.goals]
+
+
+def test_repeated_held_steps_are_not_recomputed_and_change_nothing(monkeypatch):
+    """A static scene's step depends on the configuration and the goal only: from where the
+    last step held, towards the same goal, it holds again. The planner returns that without
+    recomputing it; the trajectory is the same as when every step is computed."""
+    scene = dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None)
+    fast = vofabrik.plan(scene, fallback=False)
+    HELD = vofabrik.StepStatus.HELD
+    again = [
+        b.iterations == 0
+        for a, b in zip(fast.steps, fast.steps[1:])
+        if a.status is HELD and b.status is HELD and a.goal == b.goal
+    ]
+    assert len(again) >= 10 and all(again)
+    monkeypatch.setattr(planner._Run, "step", planner._Run._step)
+    slow = vofabrik.plan(scene, fallback=False)
+    assert np.array_equal(fast.positions, slow.positions)
+    assert [s.status for s in fast.steps] == [s.status for s in slow.steps]
+    assert [(s.clearance, s.substeps) for s in fast.steps] == [
+        (s.clearance, s.substeps) for s in slow.steps
+    ]
+    assert all(s.iterations > 0 for s in slow.steps if s.status is HELD)

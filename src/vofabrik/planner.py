@@ -266,6 +266,8 @@ class _Run:
         self.berth = BERTH * float(cm.extent[-1] - cm.link_radius[-1])
         self._slices: _NearSlices | None = None
         self._near_cache: _NearCache | None = None
+        #: the last held step of a static scene: (arrays, q, target bytes, clearance, sub-steps)
+        self._held: tuple[_Arrays, bytes, float, int] | None = None
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         r = self.robot
@@ -514,7 +516,24 @@ class _Run:
         return best
 
     def step(self, q: np.ndarray, goal: np.ndarray, t: float):
-        """One planning step from ``q`` at time ``t``: (new q, status, figures) or None."""
+        """One planning step from ``q`` at time ``t``: (new q, status, figures) or None.
+
+        In a static scene a step depends on ``q`` and ``goal`` only (not on ``t``), so a step
+        from the configuration where the last step held, towards the same goal, with the same
+        spheres, holds again: it is not recomputed (0 iterations recorded, the same figures).
+        """
+        key = q.tobytes() + goal.tobytes()
+        held = self._held
+        if held is not None and held[0] is self.arr and held[1] == key:
+            return q.copy(), StepStatus.HELD, 0, 0.0, held[2], held[3]
+        out = self._step(q, goal, t)
+        self._held = None
+        if out is not None and out[1] is StepStatus.HELD and len(self.arr.moving) == 0:
+            self._held = (self.arr, key, out[4], out[5])
+        return out
+
+    def _step(self, q: np.ndarray, goal: np.ndarray, t: float):
+        """:meth:`step`, computed."""
         near = self.step_near(q, t)
         st = self.setup(q, t, near)
         tip = st.points[-1]
