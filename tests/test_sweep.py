@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -253,6 +256,25 @@ def test_a_killed_sweep_loses_only_the_runs_in_flight(folder, serial):
     assert not journal.exists()
 
 
+def test_an_edited_scene_file_is_read_again_in_the_same_process(folder):
+    """The worker's scene cache is keyed by the file's content, as the run id is."""
+    write(folder, "edited.yaml", BASE)
+    write(folder, "edit.yaml", "scene: edited.yaml\ngoal_sets: [[[2.6, 0, 0]]]\n")
+    first = sweep.run(folder / "edit.yaml", folder / "edit.csv", workers=1, quiet=True)
+    assert first.rows[0].steps > 3
+    write(folder, "edited.yaml", BASE.replace("max_steps: 40", "max_steps: 3"))
+    second = sweep.run(folder / "edit.yaml", folder / "edit.csv", workers=1, quiet=True)
+    assert second.ran == 1 and second.rows[0].run_id != first.rows[0].run_id
+    assert second.rows[0].steps <= 3 and second.rows[0].status == "not_reached"
+    # edited between reading the sweep file and planning: refused, not planned
+    write(folder, "edited.yaml", BASE.replace("max_steps: 40", "max_steps: 5"))
+    spec = sweep.load_sweep(folder / "edit.yaml")
+    write(folder, "edited.yaml", BASE.replace("max_steps: 40", "max_steps: 4"))
+    with pytest.raises(sweep.SceneChangedError, match=r"edited\.yaml.*run the sweep again"):
+        sweep.run(spec, folder / "edit2.csv", workers=1, quiet=True)
+    assert sweep.read_table(folder / "edit2.csv") == []
+
+
 def test_no_resume_plans_everything_again(folder, serial):
     out = folder / "again.csv"
     sweep.write_table(out, list(serial.rows[:2]))
@@ -280,6 +302,139 @@ def test_ray_gives_the_same_rows_as_local_processes(folder, serial):
         ray.shutdown()
     assert res.ran == 2
     assert fixed(res.rows) == fixed(serial.rows[:2])
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def session_pids(sid: int) -> list[int]:
+    """The live (not zombie) processes of session ``sid``."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        state, _ppid, _pgrp, session = stat[stat.rindex(")") + 2 :].split()[:4]
+        if int(session) == sid and state != "Z":
+            pids.append(int(entry.name))
+    return pids
+
+
+def _stop_with_parent() -> None:
+    """In the child: SIGTERM when the parent (pytest) dies, even by SIGKILL (Linux prctl)."""
+    import ctypes
+
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+@pytest.fixture
+def ray_head():
+    """A single-node Ray cluster of 1 CPU in its own process session; yields its address.
+
+    ``ray start --head --block`` runs in a fresh folder (its session files and the cwd of its
+    workers). It is stopped through its own process (SIGTERM: it ends what it started), then
+    any process left in its session is killed by id; never ``ray stop``, which would end every
+    Ray process on the machine. If pytest itself is killed, ``ray start`` gets SIGTERM too.
+    """
+    ray = pytest.importorskip("ray")
+    exe = Path(sys.executable).parent / "ray"
+    if not exe.is_file():
+        pytest.skip(f"no ray command next to {sys.executable}")
+    if not Path("/proc/self/stat").exists():
+        pytest.skip("needs /proc to check that no cluster process is left")
+    tmp = Path(tempfile.mkdtemp(prefix="vfray"))  # short: Ray's socket paths have a length limit
+    port = free_port()
+    env = {**os.environ, "PYTHONPATH": str(Path(sweep.__file__).parents[2])}  # this vofabrik
+    log = (tmp / "head.log").open("w")
+    head = subprocess.Popen(
+        [str(exe), "start", "--head", "--block", f"--port={port}", "--num-cpus=1",
+         "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={tmp}",
+         f"--dashboard-agent-listen-port={free_port()}"],
+        cwd=tmp, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+        preexec_fn=_stop_with_parent,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while not (tmp / "ray_current_cluster").exists():  # written once the node is up
+            if head.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"ray start failed:\n{(tmp / 'head.log').read_text()[-3000:]}")
+            time.sleep(0.1)
+        yield f"127.0.0.1:{port}"
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+        head.terminate()
+        deadline = time.monotonic() + 30
+        while session_pids(head.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        for pid in session_pids(head.pid):
+            os.kill(pid, signal.SIGKILL)
+        head.wait(timeout=10)
+        log.close()
+        time.sleep(0.2)
+        left = session_pids(head.pid)
+        shutil.rmtree(tmp, ignore_errors=True)
+        assert not left, f"Ray processes left behind: {left}"
+
+
+def test_a_ray_cluster_gives_the_same_rows_and_resumes(folder, ray_head, monkeypatch, capsys):
+    """``--ray ADDRESS``: a cluster started apart, whose workers run in another folder.
+
+    The sweep file is named relative to the driver's cwd, the scene relative to the sweep file
+    and the point cloud relative to the scene: the workers load each by its absolute path.
+    """
+    ray = pytest.importorskip("ray")
+    nested = folder / "nested"
+    nested.mkdir(exist_ok=True)
+    (nested / "cloud.xyz").write_text("2.65 0.3 0.0\n2.65 0.32 0.0\n")
+    obstacle = "  - {type: points, file: cloud.xyz, radius: 0.08}"
+    write(nested, "cloud_base.yaml", BASE.replace("  - {center: [2.65, 0.3, 0.0], radius: 0.08}",
+                                                  obstacle))  # fmt: skip
+    write(folder, "cluster.yaml", "scene: nested/cloud_base.yaml\noverrides: {max_speed: 0.2}\n"
+          "goal_sets: [[[2.6, -0.1, 0.0]], [[2.7, 0.1, 0.0]]]\n")  # fmt: skip
+    local = sweep.run(folder / "cluster.yaml", folder / "cluster_local.csv", workers=1,
+                      quiet=True)  # fmt: skip
+    assert [r.status for r in local.rows] == ["ok", "ok"]
+    if ray.is_initialized():  # run() would use a session left by another test as it is
+        ray.shutdown()
+    monkeypatch.chdir(folder)
+    cmd = ["sweep", "cluster.yaml", "--ray", ray_head, "--quiet", "-o"]
+    assert cli.main([*cmd, "cluster.csv"]) == 0
+    assert "2/2 runs finished (2 ok); 2 planned now, 0 from earlier" in capsys.readouterr().out
+    assert not ray.is_initialized()  # the sweep closed its connection
+    assert fixed(sweep.read_table(folder / "cluster.csv")) == fixed(local.rows)
+    # resuming: the journal an interrupted sweep leaves, with run 0; its row is kept as it is
+    seeded = replace(local.rows[0], wall_s=-1.0)
+    journal = Journal(Journal.for_table(folder / "resumed.csv"))
+    journal.append(seeded)
+    journal.close()
+    assert cli.main([*cmd, "resumed.csv"]) == 0
+    assert "1 planned now, 1 from earlier" in capsys.readouterr().out
+    rows = sweep.read_table(folder / "resumed.csv")
+    assert fixed(rows) == fixed(local.rows) and rows[0].wall_s == -1.0 and rows[1].wall_s > 0
+    assert not Journal.for_table(folder / "resumed.csv").exists()
+    # a scene file edited after the sweep file was read: the task refuses it, the sweep stops
+    spec = sweep.load_sweep("cluster.yaml")
+    write(nested, "cloud_base.yaml", BASE.replace("max_steps: 40", "max_steps: 41"))
+    with pytest.raises(sweep.SceneChangedError, match="cloud_base.yaml"):
+        sweep.run(spec, folder / "changed.csv", ray_address=ray_head, quiet=True)
+    assert sweep.read_table(folder / "changed.csv") == []
+
+
+def test_an_absent_ray_cluster_is_a_clear_error(folder, capsys):
+    pytest.importorskip("ray")
+    out = folder / "absent.csv"
+    args = ["sweep", str(folder / "grid.yaml"), "-o", str(out), "--quiet"]
+    assert cli.main([*args, "--ray", f"127.0.0.1:{free_port()}"]) == 2  # nothing listens
+    err = capsys.readouterr().err
+    assert "ray_address" in err and "no Ray cluster answers there" in err
+    assert not out.exists()
 
 
 # ---- the command line --------------------------------------------------------------------------

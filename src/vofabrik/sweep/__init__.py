@@ -17,11 +17,12 @@ from vofabrik.errors import InvalidInputError
 from vofabrik.sweep.executors import (
     default_workers,
     in_process,
+    probe_address,
     process_pool,
     ray_cluster,
     require_ray,
 )
-from vofabrik.sweep.runs import execute, scene_for
+from vofabrik.sweep.runs import SceneChangedError, execute, scene_for
 from vofabrik.sweep.spec import RunSpec, Sweep, SweepFileError, load_sweep, sweep_from_dict
 from vofabrik.sweep.table import (
     COLUMNS,
@@ -133,6 +134,10 @@ def run(
         SweepFileError: a bad sweep file. ``MissingExtraError``: Parquet without pyarrow, Ray
             not installed, or ``check: true`` without the check extra. ``ResultsFileError``: the
             existing table is not a sweep table (``resume=False`` replaces it).
+            ``InvalidInputError``: nothing answers at a ``HOST:PORT`` Ray address.
+            ``SceneChangedError``: a scene file changed after the sweep file was read (or a
+            cluster node has another file at its path); the table of the finished runs is
+            written first.
     """
     sweep = spec if isinstance(spec, Sweep) else load_sweep(spec)
     out = Path(out_path)
@@ -145,7 +150,9 @@ def run(
     if sweep.check:
         _check_extra()
     if ray_address is not None:
-        require_ray()
+        ray = require_ray()
+        if ray_address != "local" and not ray.is_initialized():
+            probe_address(ray_address)  # Ray would wait for an absent cluster without end
     out.parent.mkdir(parents=True, exist_ok=True)
     journal = Journal(Journal.for_table(out))
     order = {s.run_id: s.index for s in sweep.runs}
@@ -199,6 +206,7 @@ __all__ = [
     "RunRow",
     "RunSpec",
     "RunStatus",
+    "SceneChangedError",
     "Sweep",
     "SweepFileError",
     "SweepResult",

@@ -8,8 +8,10 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import socket
 from collections.abc import Iterator, Sequence
 
+from vofabrik.errors import InvalidInputError, VofabrikError
 from vofabrik.sweep.runs import execute
 from vofabrik.sweep.spec import RunSpec
 from vofabrik.sweep.table import INSTALL_HINT, MissingExtraError, RunRow
@@ -55,6 +57,35 @@ def require_ray():
     return ray
 
 
+#: How long :func:`probe_address` waits for a cluster's port to answer [s].
+PROBE_TIMEOUT_S = 5.0
+
+
+def probe_address(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
+    """Check that something listens at a ``HOST:PORT`` or ``ray://HOST:PORT`` address.
+
+    ``ray.init(address=...)`` waits for an absent cluster without end (Ray 2.61), so a wrong
+    address is refused here first. Other forms (``auto``) are left to Ray.
+
+    Raises:
+        InvalidInputError: nothing accepts a TCP connection there within ``timeout`` [s].
+    """
+    hostport = address.split("://", 1)[1] if "://" in address else address
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise InvalidInputError(
+            "ray_address",
+            address,
+            f"no Ray cluster answers there ({reason}); start one (ray start --head) or use "
+            "--ray local",
+        ) from None
+
+
 def ray_cluster(
     specs: Sequence[RunSpec], address: str, workers: int | None = None
 ) -> Iterator[RunRow]:
@@ -64,6 +95,9 @@ def ray_cluster(
         address: A cluster's address for ``ray.init(address=...)`` (``"auto"`` finds a running
             one), or ``"local"`` for a Ray instance on this machine with ``workers`` CPUs. If Ray
             is already initialised in this process, that session is used as it is.
+
+    Raises:
+        SceneChangedError: a task's scene file is not the one its run id was made from.
     """
     ray = require_ray()
     started = False
@@ -79,7 +113,12 @@ def ray_cluster(
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
-                yield ray.get(ref)
+                try:
+                    yield ray.get(ref)
+                except ray.exceptions.RayTaskError as exc:
+                    if isinstance(exc.cause, VofabrikError):  # e.g. SceneChangedError
+                        raise exc.cause from None  # its own message, not the task's traceback
+                    raise
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)

@@ -19,20 +19,50 @@ from vofabrik.metrics import figures
 from vofabrik.planner import plan
 from vofabrik.scene.file import load_scene
 from vofabrik.scene.scene import Scene
-from vofabrik.sweep.spec import RunSpec, apply
+from vofabrik.sweep.spec import RunSpec, apply, content_key
 from vofabrik.sweep.table import RunRow, RunStatus
 from vofabrik.trajectory import GoalStatus, Trajectory
 
 
+class SceneChangedError(VofabrikError, ValueError):
+    """A run's scene file is not the one its run id was made from.
+
+    It was edited after the sweep file was read, or (on a cluster) the node that ran the task
+    has a different file at that path. Not an ``error`` row: the sweep stops, since its run ids
+    would no longer describe what was planned.
+    """
+
+
 @lru_cache(maxsize=8)
-def _base(ref: str) -> Scene:
-    """The scene ``ref`` names, loaded once per process (scenes are immutable)."""
+def _base(ref: str, content: str) -> Scene:
+    """The scene ``ref`` names, with the content ``content``; loaded once per process per content.
+
+    Raises:
+        SceneChangedError: the file's bytes now hash to something else (``content`` empty:
+            not checked).
+    """
+    if content and not content.startswith("builtin:"):
+        try:
+            found = content_key(ref)
+        except OSError as exc:
+            found = f"unreadable ({exc.strerror})"
+        if found != content:
+            raise SceneChangedError(
+                f"{ref}: the scene file is not the one the sweep's run ids were made from "
+                f"(now {found[:23]}, expected {content[:23]}): it changed after the sweep file "
+                "was read, or this node has another file at that path; run the sweep again"
+            )
     return load_scene(ref)
 
 
 def scene_for(spec: RunSpec) -> Scene:
-    """The run's scene: its base scene with the run's goals and the sweep's overrides."""
-    return apply(_base(spec.scene_ref), spec.goals, dict(spec.overrides), spec.source)
+    """The run's scene: its base scene with the run's goals and the sweep's overrides.
+
+    Raises:
+        SceneChangedError: the scene file differs from the one the run id was made from.
+    """
+    base = _base(spec.scene_ref, spec.content)
+    return apply(base, spec.goals, dict(spec.overrides), spec.source)
 
 
 def _goals_json(goals: np.ndarray | list) -> str:
@@ -118,6 +148,7 @@ def execute(spec: RunSpec) -> RunRow:
 
     Raises:
         KeyboardInterrupt: the run was interrupted (its result is not a finished run).
+        SceneChangedError: the scene file is not the one the run id was made from.
     """
     t0 = time.perf_counter()
     try:
@@ -126,5 +157,7 @@ def execute(spec: RunSpec) -> RunRow:
         if traj.partial:  # plan() returns a partial trajectory on Ctrl-C: not a result
             raise KeyboardInterrupt
         return row_for(spec, scene, traj, t0)
+    except SceneChangedError:
+        raise
     except VofabrikError as exc:
         return _error_row(spec, " ".join(str(exc).split()), time.perf_counter() - t0)

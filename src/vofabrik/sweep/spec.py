@@ -50,6 +50,9 @@ class RunSpec:
         overrides: Scene settings to replace, as ``(key, value)`` pairs sorted by key.
         check: Whether the run's trajectory is checked independently with FCL.
         source: The sweep file (for error messages).
+        content: What the run id hashed of the scene: ``"builtin:NAME"``, or ``"sha256:HEX"`` of
+            the scene file's bytes when the sweep file was read. A worker checks the file it
+            loads against it (see :func:`vofabrik.sweep.runs.scene_for`); empty: not checked.
     """
 
     index: int
@@ -60,6 +63,7 @@ class RunSpec:
     overrides: tuple[tuple[str, Any], ...]
     check: bool
     source: str = "<dict>"
+    content: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,18 +93,24 @@ def _scene_ref(r: _SweepReader, field: str, value: object) -> tuple[str, str]:
     return value, str(r.path(field, value).resolve())
 
 
-def _content_key(ref: str) -> str:
+def content_key(ref: str) -> str:
+    """``"builtin:NAME"`` for a built-in scene, else ``"sha256:HEX"`` of the file's bytes."""
     if ref in BUILTIN_SCENES:
         return f"builtin:{ref}"
     return "sha256:" + hashlib.sha256(Path(ref).read_bytes()).hexdigest()
 
 
-def run_id(scene: str, ref: str, goals: Any, overrides: Any, check: bool) -> str:
-    """A stable 16-hex-digit key of a run's inputs (scene name and content, goals, overrides)."""
+def run_id(
+    scene: str, ref: str, goals: Any, overrides: Any, check: bool, content: str | None = None
+) -> str:
+    """A stable 16-hex-digit key of a run's inputs (scene name and content, goals, overrides).
+
+    ``content`` is :func:`content_key` of ``ref``, computed here if not given.
+    """
     text = json.dumps(
         {
             "scene": scene,
-            "content": _content_key(ref),
+            "content": content_key(ref) if content is None else content,
             "goals": goals,
             "overrides": overrides,
             "check": check,
@@ -276,14 +286,18 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
     plain = sorted(overrides.items())
     runs = []
     seen: dict[str, int] = {}
+    contents: dict[str, str] = {}  # each scene file hashed once
     for i, (scene, ref, goals) in enumerate(entries):
-        rid = run_id(scene, ref, goals, plain, check)
+        if ref not in contents:
+            contents[ref] = content_key(ref)
+        content = contents[ref]
+        rid = run_id(scene, ref, goals, plain, check, content)
         if rid in seen:
             field = f"scenes[{i}]" if "scenes" in data else f"goal_sets[{i}]"
             raise r.fail(field, scene, f"the same run as entry {seen[rid]}")
         seen[rid] = i
         g = None if goals is None else tuple(tuple(float(v) for v in p) for p in goals)
-        runs.append(RunSpec(i, rid, scene, ref, g, tuple(plain), check, source))
+        runs.append(RunSpec(i, rid, scene, ref, g, tuple(plain), check, source, content))
     return Sweep(name, tuple(runs), check)
 
 
