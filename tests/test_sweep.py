@@ -422,8 +422,10 @@ def test_a_ray_cluster_gives_the_same_rows_and_resumes(folder, ray_head, monkeyp
     # a scene file edited after the sweep file was read: the task refuses it, the sweep stops
     spec = sweep.load_sweep("cluster.yaml")
     write(nested, "cloud_base.yaml", BASE.replace("max_steps: 40", "max_steps: 41"))
-    with pytest.raises(sweep.SceneChangedError, match="cloud_base.yaml"):
+    with pytest.raises(sweep.SceneChangedError, match="cloud_base.yaml") as info:
         sweep.run(spec, folder / "changed.csv", ray_address=ray_head, quiet=True)
+    assert type(info.value) is sweep.SceneChangedError  # the error itself, not Ray's wrapper
+    assert str(info.value).startswith(spec.runs[0].scene_ref)  # its message, no task traceback
     assert sweep.read_table(folder / "changed.csv") == []
 
 

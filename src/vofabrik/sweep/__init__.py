@@ -165,9 +165,9 @@ def run(
     todo = [s for s in sweep.runs if s.run_id not in done]
     if max_runs is not None:
         todo = todo[:max_runs]
+    results = _executor(todo, workers, ray_address) if todo else iter(())  # Ray connects here
     bar = _progress(len(sweep.runs), resumed, quiet) if todo else None
     ran = 0
-    results = _executor(todo, workers, ray_address) if todo else iter(())
     try:
         for row in results:
             journal.append(row)

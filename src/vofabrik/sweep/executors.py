@@ -91,13 +91,17 @@ def ray_cluster(
 ) -> Iterator[RunRow]:
     """Runs as Ray tasks, one CPU each.
 
+    Connects (or starts the local instance) at once, so a failed connection raises here, before
+    any row; the rows come from the returned iterator, which ends the connection it made when
+    it is exhausted or closed.
+
     Args:
         address: A cluster's address for ``ray.init(address=...)`` (``"auto"`` finds a running
             one), or ``"local"`` for a Ray instance on this machine with ``workers`` CPUs. If Ray
             is already initialised in this process, that session is used as it is.
 
     Raises:
-        SceneChangedError: a task's scene file is not the one its run id was made from.
+        ConnectionError: from Ray, e.g. ``"auto"`` with no cluster running.
     """
     ray = require_ray()
     started = False
@@ -107,9 +111,20 @@ def ray_cluster(
         else:
             ray.init(address=address, log_to_driver=False)
         started = True
-    task = ray.remote(num_cpus=1, max_retries=0)(execute)
-    pending = [task.remote(spec) for spec in specs]
+    return _ray_rows(ray, specs, started)
+
+
+def _ray_rows(ray, specs: Sequence[RunSpec], started: bool) -> Iterator[RunRow]:
+    """The rows of ``specs`` as their Ray tasks finish; shuts Ray down at the end if ``started``.
+
+    Raises:
+        SceneChangedError: a task's scene file is not the one its run id was made from (any
+            vofabrik error of a task is raised as itself, not as Ray's wrapper).
+    """
+    pending: list = []
     try:
+        task = ray.remote(num_cpus=1, max_retries=0)(execute)
+        pending = [task.remote(spec) for spec in specs]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
