@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -194,6 +195,8 @@ def test_voxel_cover_holds_every_point(rng, voxel: float):
     # and the voxels are exactly the occupied ones, sorted, each once
     assert np.array_equal(occupied_voxels(pts, voxel), np.unique(key.astype(np.int64), axis=0))
     assert len(centres) == len(np.unique(key, axis=0))
+    # the compiled centres are numpy's (index + 0.5) * voxel, bit for bit
+    assert np.array_equal(centres, (np.unique(key.astype(np.int64), axis=0) + 0.5) * voxel)
 
 
 def test_voxel_cover_far_spread_falls_back(rng):
@@ -337,25 +340,82 @@ def test_scene_file_sensor(tmp_path: Path):
         vofabrik.scene.scene_from_dict(bad, "s.yaml", tmp_path)
 
 
-def test_sensed_arrays_match_a_full_rebuild():
-    """The planner's fast update gives the same arrays as building them from scratch."""
-    from vofabrik import planner
-
+def _scene_with_a_moving_sphere() -> Scene:
     scene = vofabrik.load_scene("cavity-extended")
-    scene = Scene(
+    return Scene(
         scene.robot,
         scene.start,
         scene.goals,
         (*scene.obstacles, vofabrik.Sphere([2.0, 0.3, 0.3], 0.05, [0.0, -0.1, 0.0])),
     )
-    c, r = voxel_spheres(dropping_blob(0.0), 0.0, 0.02)
+
+
+def _frame_spheres(rng, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """A falling blob and a scatter of points reaching beyond the scene's box (so the frame's
+    grid is larger than the scene's), covered at ``voxel``."""
+    pts = np.concatenate(
+        [dropping_blob(0.0), rng.uniform([0.5, -1.2, -0.8], [3.6, 1.2, 0.9], (3000, 3))]
+    )
+    return voxel_spheres(pts, 0.0, voxel)
+
+
+def test_sensed_arrays_match_a_full_rebuild(rng):
+    """The planner's fast update gives the same arrays as building them from scratch."""
+    from vofabrik import planner
+
+    scene = _scene_with_a_moving_sphere()
     base = planner._arrays(scene)
-    fast = planner._with_sensed(scene, base, c, r)
-    full = planner._arrays(scene, (c, r), base.cm)
-    for name in ("centers", "radii", "velocities", "moving", "grid_geo", "grid_start"):
-        assert np.array_equal(getattr(fast, name), getattr(full, name)), name
-    assert np.array_equal(fast.grid_items, full.grid_items)
-    assert (fast.grid_cell, fast.static_r_max) == (full.grid_cell, full.static_r_max)
+    for c, r in (voxel_spheres(dropping_blob(0.0), 0.0, 0.02), _frame_spheres(rng, 0.05)):
+        fast = planner._with_sensed(scene, base, c, r)
+        full = planner._arrays(scene, (c, r), base.cm)
+        for f in fields(planner._Arrays):
+            if f.name != "cm":
+                a, b = getattr(fast, f.name), getattr(full, f.name)
+                assert np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype, f.name
+
+
+def test_sensed_near_spheres_match_brute_force(rng):
+    """With a frame's spheres added by the fast update, the grid query finds exactly the spheres
+    the brute-force query does (the scene's, moving and static, and the frame's)."""
+    from vofabrik import planner, safety
+
+    scene = _scene_with_a_moving_sphere()
+    run = planner._Run(scene, planner.RESOLUTION)
+    arm, caps = scene.robot, scene.robot.capsules
+    frames = [_frame_spheres(np.random.default_rng(k), v) for k, v in ((1, 0.05), (2, 0.02))]
+    found = 0
+    for c, r in frames:
+        run.arr = planner._with_sensed(scene, run.scene_arr, c, r)
+        a = run.arr
+        m = len(run.scene_arr.radii)
+        for _ in range(60):
+            q = rng.uniform(arm.lower, arm.upper) * rng.uniform(0.0, 1.0)
+            t = float(rng.uniform(0.0, 2.0))
+            d = float(rng.uniform(0.0, 0.5))
+            want = safety.near_spheres(
+                arm.origins, arm.axes, caps.frame, caps.a, caps.b, caps.radius, q,
+                a.centers, a.radii, a.velocities, t, scene.time_step, d,
+            )  # fmt: skip
+            got = run.near(q, t, d)
+            assert np.array_equal(got, want)
+            found += int(np.count_nonzero(got >= m))
+    assert found > 100  # the frames' spheres are found, not only the scene's
+
+
+def test_grid_pair_is_the_grid_of_the_concatenation(rng):
+    """``grid.build_pair`` gives ``grid.build`` over both sets, items mapped, bit for bit."""
+    from vofabrik.geometry import grid
+
+    for m, k in ((0, 5), (40, 0), (300, 700), (1, 1)):
+        first = rng.uniform(-1.0, 1.0, (m, 3))
+        second = rng.uniform(-0.5, 2.0, (k, 3))
+        index = np.sort(rng.choice(2 * m + 1, m, replace=False)).astype(np.int64)
+        offset = 2 * m + 3
+        geo, start, items, cell = grid.build_pair(first, index, second, offset, 0.15)
+        g2, s2, i2, c2 = grid.build(np.concatenate([first, second]), 0.15)
+        names = np.concatenate([index, offset + np.arange(k)])
+        assert np.array_equal(geo, g2) and np.array_equal(start, s2) and cell == c2
+        assert np.array_equal(items, names[i2])
 
 
 def test_benchmark_smoke(tmp_path: Path):

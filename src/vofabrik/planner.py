@@ -107,6 +107,10 @@ class _Arrays:
     grid_items: np.ndarray
     grid_cell: float
     static_r_max: float
+    #: Indices of the static spheres, ascending ``(s,)``, and their centres ``(s, 3)`` [m]
+    #: (what :func:`_with_sensed` builds a frame's grid from).
+    static: np.ndarray
+    static_centers: np.ndarray
 
 
 def _arrays(
@@ -119,7 +123,8 @@ def _arrays(
     centers = np.ascontiguousarray(s.centers)
     radii = np.ascontiguousarray(s.radii)
     static = np.flatnonzero(~np.asarray(s.moving, dtype=bool))
-    geo, start, items, cell = grid.build(np.ascontiguousarray(centers[static]), GRID_CELL)
+    static_centers = np.ascontiguousarray(centers[static])
+    geo, start, items, cell = grid.build(static_centers, GRID_CELL)
     return _Arrays(
         cm=cm if cm is not None else CollisionModel.from_robot(scene.robot),
         centers=centers,
@@ -131,39 +136,48 @@ def _arrays(
         grid_items=np.ascontiguousarray(static[items]),
         grid_cell=float(cell),
         static_r_max=float(radii[static].max()) if len(static) else 0.0,
+        static=static,
+        static_centers=static_centers,
     )
 
 
 #: The fields :func:`_with_sensed` knows how to extend; with any other, it falls back to
 #: :func:`_arrays` (slower, never stale).
 _SENSED_FIELDS = (
-    "cm centers radii velocities moving grid_geo grid_start grid_items grid_cell static_r_max"
+    "cm centers radii velocities moving grid_geo grid_start grid_items grid_cell static_r_max "
+    "static static_centers"
 )
+_FIELDS = " ".join(f.name for f in fields(_Arrays))
 
 
 def _with_sensed(scene: Scene, base: _Arrays, centers: np.ndarray, radii: np.ndarray) -> _Arrays:
     """``base`` (the scene's arrays) with static spheres ``centers`` ``(k, 3)``, ``radii``
-    ``(k,)`` [m] after its own; the same arrays as ``_arrays(scene, (centers, radii))``."""
-    if " ".join(f.name for f in fields(_Arrays)) != _SENSED_FIELDS:
+    ``(k,)`` [m] after its own; the same arrays as ``_arrays(scene, (centers, radii))``.
+
+    Only what the frame changes is computed: the scene's arrays are copied with the frame's
+    after them, and the grid over the static spheres is built in one compiled pass over the
+    scene's static centres and the frame's (:func:`vofabrik.geometry.grid.build_pair`)."""
+    if _FIELDS != _SENSED_FIELDS:
         return _arrays(scene, (centers, radii), base.cm)
     m, k = len(base.radii), len(radii)
-    is_moving = np.zeros(m, dtype=bool)
-    is_moving[base.moving] = True
-    static = np.concatenate([np.flatnonzero(~is_moving), np.arange(m, m + k)])
-    all_c = np.ascontiguousarray(np.concatenate([base.centers, centers]))
-    all_r = np.ascontiguousarray(np.concatenate([base.radii, radii]))
-    geo, start, items, cell = grid.build(np.ascontiguousarray(all_c[static]), GRID_CELL)
+    centers = np.ascontiguousarray(centers, dtype=np.float64).reshape(k, 3)
+    all_c = np.concatenate([base.centers, centers])
+    geo, start, items, cell = grid.build_pair(
+        base.static_centers, base.static, centers, m, GRID_CELL
+    )
     return _Arrays(
         cm=base.cm,
         centers=all_c,
-        radii=all_r,
-        velocities=np.ascontiguousarray(np.concatenate([base.velocities, np.zeros((k, 3))])),
+        radii=np.concatenate([base.radii, radii]),
+        velocities=np.concatenate([base.velocities, np.zeros((k, 3))]),
         moving=base.moving,
         grid_geo=geo,
         grid_start=start,
-        grid_items=np.ascontiguousarray(static[items]),
+        grid_items=items,
         grid_cell=float(cell),
         static_r_max=max(base.static_r_max, float(radii.max(initial=0.0))),
+        static=np.concatenate([base.static, np.arange(m, m + k)]),
+        static_centers=np.concatenate([base.static_centers, centers]),
     )
 
 

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from vofabrik.geometry.voxel import occupied_voxels
+from vofabrik.geometry.voxel import voxel_centres
+
+#: Half the diagonal of a unit cube, ``√3 / 2``.
+HALF_DIAGONAL = float(np.sqrt(3.0) / 2.0)
 
 
 def segment_spheres(
@@ -60,9 +63,8 @@ def voxel_spheres(points: np.ndarray, radius: float, voxel: float) -> tuple[np.n
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(pts) == 0 or voxel <= 0:
         return pts.copy(), np.full(len(pts), float(radius))
-    uniq = occupied_voxels(pts, voxel)
-    centres = (uniq + 0.5) * voxel
-    half = voxel * (np.sqrt(3.0) / 2.0 + 1e-9)
+    centres = voxel_centres(pts, voxel)
+    half = voxel * (HALF_DIAGONAL + 1e-9)
     return centres, np.full(len(centres), float(radius) + half)
 
 

@@ -1,7 +1,9 @@
 """A uniform grid over sphere centres, for "which spheres are near this segment" queries.
 
-Built once per scene (static spheres only); a query visits the cells that overlap the segment's
-bounding box grown by a distance and tests the spheres found there exactly. Compiled.
+Built once per scene over its static spheres, and again on each new sensor frame over those and
+the frame's spheres (:func:`build_pair`, without concatenating them first); a query visits the
+cells that overlap the segment's bounding box grown by a distance and tests the spheres found
+there exactly. Compiled.
 """
 
 from __future__ import annotations
@@ -23,12 +25,32 @@ def build(centers: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray, np.
         cell by cell ``(m,)`` (ascending within a cell) and the cell side used [m].
     """
     m = centers.shape[0]
+    return build_pair(centers, np.arange(m), np.zeros((0, 3)), 0, cell)
+
+
+@njit(cache=True)
+def build_pair(
+    first: np.ndarray, first_index: np.ndarray, second: np.ndarray, offset: int, cell: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """:func:`build` over ``first`` ``(m, 3)`` followed by ``second`` ``(k, 3)`` [m], with the
+    items named ``first_index[i]`` ``(m,)`` for ``first[i]`` and ``offset + j`` for ``second[j]``.
+
+    With ``first_index`` ascending and below ``offset``, the result is exactly ``build`` over the
+    concatenation with its items mapped through ``concatenate([first_index, offset + arange(k)])``
+    (the same corner, cells, offsets, and items ascending within a cell), without forming the
+    concatenation: the planner's update for a new sensor frame.
+    """
+    m = first.shape[0]
+    n = m + second.shape[0]
     lo = np.zeros(3)
     hi = np.zeros(3)
-    if m:
-        for r in range(3):
-            lo[r] = centers[:, r].min()
-            hi[r] = centers[:, r].max()
+    for r in range(3):
+        for i in range(n):
+            v = first[i, r] if i < m else second[i - m, r]
+            if i == 0 or v < lo[r]:
+                lo[r] = v
+            if i == 0 or v > hi[r]:
+                hi[r] = v
     dims = np.ones(3, dtype=np.int64)
     while True:  # cells per axis counted in floating point first: no integer overflow
         total_f = 1.0
@@ -42,20 +64,21 @@ def build(centers: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray, np.
         dims[r] = int(np.floor((hi[r] - lo[r]) / cell)) + 1
         total *= dims[r]
     count = np.zeros(total + 1, dtype=np.int64)
-    key = np.empty(m, dtype=np.int64)
-    for i in range(m):
+    key = np.empty(n, dtype=np.int64)
+    for i in range(n):
         k = 0
         for r in range(3):
-            c = min(dims[r] - 1, max(0, int((centers[i, r] - lo[r]) / cell)))
+            v = first[i, r] if i < m else second[i - m, r]
+            c = min(dims[r] - 1, max(0, int((v - lo[r]) / cell)))
             k = k * dims[r] + c
         key[i] = k
         count[k + 1] += 1
     for k in range(total):
         count[k + 1] += count[k]
     fill = count[:-1].copy()
-    items = np.empty(m, dtype=np.int64)
-    for i in range(m):  # ascending i within each cell
-        items[fill[key[i]]] = i
+    items = np.empty(n, dtype=np.int64)
+    for i in range(n):  # ascending i within each cell
+        items[fill[key[i]]] = first_index[i] if i < m else offset + i - m
         fill[key[i]] += 1
     geo = np.array([lo[0], lo[1], lo[2], float(dims[0]), float(dims[1]), float(dims[2])])
     return geo, count, items, cell
