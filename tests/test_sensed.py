@@ -429,8 +429,11 @@ def test_benchmark_smoke(tmp_path: Path):
     out = tmp_path / "sensed.json"
     assert sensed.main(["--smoke", "--json", str(out)]) == 0
     data = json.loads(out.read_text(encoding="utf-8"))
-    assert data["points_per_frame"] == 10_000
-    assert data["with_sensor"]["update_ms"]["n"] == data["with_sensor"]["step_ms"]["n"] >= 1
+    assert [c["name"] for c in data["cases"]] == ["camera", "cloud only"]
+    for case in data["cases"]:
+        assert case["points_per_frame"] == 10_000
+        assert case["update_ms"]["n"] == case["step_ms"]["n"] >= 1
+    assert data["cases"][0]["scene_spheres"] > 0 == data["cases"][1]["scene_spheres"]
 
 
 def test_check_of_a_start_only_trajectory_uses_the_first_frame():
