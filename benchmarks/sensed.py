@@ -1,6 +1,6 @@
 """Sensed scenes: the cost of a 10 000-point cloud updated before every planning step.
 
-Run ``python3 benchmarks/sensed.py`` (about two minutes on two cores): plans the built-in
+Run ``python3 benchmarks/sensed.py`` (about 10 s once compiled): plans the built-in
 ``cavity-extended`` experiment without a sensor and with one in two cases, prints a Markdown table
 (step time with and without updates, the update's own cost, their sum), writes
 ``benchmarks/results/sensed.json`` and the generated block of ``docs/sensed.md`` ("Cost per
@@ -228,7 +228,7 @@ def placements() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--smoke", action="store_true", help="a few steps, for CI")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--placements", action="store_true", help="the test ball at 18 places instead")
@@ -249,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         "camera": (scene, Sensor.from_frames(frames(n_frames), voxel=VOXEL)),
         "cloud only": (bare, Sensor.from_frames(fused, voxel=VOXEL)),
     }
+    wall_points = {"camera": WALL_POINTS, "cloud only": len(wall_surfaces(spacing)[0])}
     for sc, sensor in cases.values():  # warm-up (compilation)
         vofabrik.plan(replace(sc, goals=sc.goals[:1], max_steps=2), sensor=sensor)
     repeats = 1 if args.smoke else args.repeats
@@ -265,6 +266,7 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "name": name,
                 "points_per_frame": len(f0.cloud.points),
+                "wall_points": wall_points[name],
                 "spheres_per_frame": len(c),
                 "scene_spheres": len(sc.spheres.radii),
                 **summary(runs[name], True),
@@ -312,9 +314,16 @@ def table(d: dict[str, Any]) -> str:
             if c["scene_spheres"]
             else "no modelled obstacle, only"
         )
+        walls = (
+            f"{c['wall_points']} on the walls seen from the opening"
+            if c["scene_spheres"]
+            else f"{c['wall_points']} on every wall surface, {100 * d['surface_spacing']:.1f} cm "
+            "apart"
+        )
         lines.append(
-            f"* **{c['name']}**: {what} {c['points_per_frame']} points a frame "
-            f"({c['spheres_per_frame']} voxel spheres); goals {', '.join(c['goals'])}."
+            f"* **{c['name']}**: {what} {c['points_per_frame']} points a frame ({walls}, "
+            f"{c['points_per_frame'] - c['wall_points']} on the ball; {c['spheres_per_frame']} "
+            f"voxel spheres); goals {', '.join(c['goals'])}."
         )
     lines += ["", "| per step [ms] | median | p95 | max | steps |", "|---|---|---|---|---|"]
     lines.append(row("step, no sensor (modelled walls)", b["step_ms"]))
