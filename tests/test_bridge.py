@@ -47,7 +47,7 @@ def test_connect_goes_round_a_sphere_the_straight_motion_hits():
     scene = _scene()
     run = _Run(scene, RESOLUTION)
     qa, qb = _ends(scene.robot)
-    assert run.motion(qa, qb, 0.0, None)[0] < run.need  # the straight joint motion collides
+    assert not run.motion(qa, qb, 0.0, None)[0]  # the straight joint motion collides
     path = bridge.connect(run, qa, qb, 0.0, bridge.BridgeSettings())
     assert path is not None
     assert np.array_equal(path[0], qa) and np.array_equal(path[-1], qb)

@@ -190,7 +190,7 @@ class _Tree:
 
 
 def _edge_ok(run: _Run, a: np.ndarray, b: np.ndarray, t: float) -> bool:
-    return run.motion(a, b, t, None)[0] >= run.need
+    return run.motion(a, b, t, None)[0]
 
 
 def _extend(run: _Run, tree: _Tree, q: np.ndarray, step: float, t: float) -> tuple[int, bool]:
@@ -330,8 +330,8 @@ def plan_bridge(
     clear, checked = [], []
     prev = np.array(q, dtype=np.float64)
     for k, q_next in enumerate(steps):
-        d, c = run.motion(prev, q_next, t + k * run.ts, None)
-        if d < run.need or not run.robot.within_limits(q_next):
+        ok, d, c = run.motion(prev, q_next, t + k * run.ts, None)
+        if not ok or not run.robot.within_limits(q_next):
             return _failed(BridgeStatus.NO_CONNECTION, f"step {k + 1} failed its check", n)
         clear.append(d)
         checked.append(c)

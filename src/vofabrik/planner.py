@@ -22,8 +22,8 @@ import numpy as np
 from vofabrik import bridge as bridge_
 from vofabrik import fallback as fallback_
 from vofabrik import goal as tipgoal
+from vofabrik import motion_check, safety, seed, tip_vo, vo, vo_orient
 from vofabrik import near as near_
-from vofabrik import safety, seed, tip_vo, vo, vo_orient
 from vofabrik.errors import InvalidInputError
 from vofabrik.geometry import grid
 from vofabrik.geometry.cover import segment_spheres
@@ -353,8 +353,12 @@ class _Run:
 
     def motion(
         self, q0: np.ndarray, q1: np.ndarray, t0: float, near: np.ndarray | None = None
-    ) -> tuple[float, int]:
-        """Clearance along ``q0 → q1`` over the step from ``t0``; spheres out of reach skipped.
+    ) -> tuple[bool, float, int]:
+        """Check ``q0 → q1`` over the step from ``t0``; spheres out of reach skipped.
+
+        Returns ``(ok, clearance, checked)`` (:func:`vofabrik.motion_check.motion_clearance`):
+        the motion passes when ``ok``; the clearance is the smallest over the configurations
+        checked (on a passing motion at least ``need``, or the margin from a start less clear).
 
         ``near``: the spheres within :data:`NEAR` of the arm at ``q0`` over the step, when known;
         used instead of a new query whenever the motion cannot bring any other sphere within
@@ -383,7 +387,7 @@ class _Run:
             r.origins, r.axes, c.frame, c.a, c.b, c.radius, q1, end_c, end_r, np.inf
         )[0]
         if d_end < self.need:
-            return float(d_end), 1
+            return False, float(d_end), 1
         if sl is not None:
             idx_c, idx_r, idx_v = sl.centers, sl.radii, sl.velocities
         else:
@@ -392,7 +396,7 @@ class _Run:
             reach = bound + self.need + 1e-9 if static else 2.0 * bound + self.need + self.res
             idx = self.near(q0, t0, reach)
             idx_c, idx_r, idx_v = safety.gather_spheres(idx, a.centers, a.radii, a.velocities)
-        d, n = safety.motion_clearance(
+        ok, d, n = motion_check.motion_clearance(
             r.origins,
             r.axes,
             c.frame,
@@ -406,11 +410,11 @@ class _Run:
             idx_c,
             idx_r,
             idx_v,
-            a.cm.reach,
             self.res,
             self.need,
+            self.scene.margin,
         )
-        return float(d), int(n)
+        return bool(ok), float(d), int(n)
 
     def velocities(
         self, tip: np.ndarray, goal: np.ndarray, t: float, near: np.ndarray | None = None
@@ -523,8 +527,8 @@ class _Run:
                 continue
             if dist - float(np.linalg.norm(goal - new_tip)) < RELIEF_PROGRESS * progress:
                 continue
-            clear, sub = self.motion(st.q, q_new, t, near)
-            if clear >= self.need:
+            ok, clear, sub = self.motion(st.q, q_new, t, near)
+            if ok:
                 resid = float(np.linalg.norm(new_tip - target))
                 best, best_s = (q_new, resid, clear, sub), self.strain(q_new)
         return best
@@ -573,8 +577,8 @@ class _Run:
             progress = dist - _norm(goal - new_tip)
             if progress < 0.1 * step_len and resid > 0.5 * step_len:
                 continue  # neither progress nor the step the tip's VO asked for
-            clear, sub = self.motion(q, q_new, t, near)
-            if clear >= self.need:
+            ok, clear, sub = self.motion(q, q_new, t, near)
+            if ok:
                 full = n_try < len(VARIANTS)
                 status = StepStatus.MOVED if full else StepStatus.SHORTENED
                 if self.relieve:
@@ -582,8 +586,8 @@ class _Run:
                         st, (q_new, resid, clear, sub), target, goal, dist, progress, t, near
                     )
                 return q_new, status, iters, resid, clear, sub
-        clear, sub = self.motion(q, q, t, near)
-        if clear >= self.need:
+        ok, clear, sub = self.motion(q, q, t, near)
+        if ok:
             return q.copy(), StepStatus.HELD, iters, 0.0, clear, sub
         # holding is unsafe (a moving obstacle comes): move the tip away from the nearest moving
         # sphere, or take any safe move the VO offers
@@ -600,8 +604,8 @@ class _Run:
                 q_new, it, _, found = self.ik(st, tip + v * self.ts * scale, TIP_WEIGHTS[0])
                 iters += int(it)
                 if found and float(np.linalg.norm(self.tip(q_new) - tip)) <= self.tip_step:
-                    clear, sub = self.motion(q, q_new, t, near)
-                    if clear >= self.need:
+                    ok, clear, sub = self.motion(q, q_new, t, near)
+                    if ok:
                         return q_new, StepStatus.SHORTENED, iters, 0.0, clear, sub
         return None
 
@@ -732,8 +736,8 @@ class _OrientedRun(_Run):
             progress = dist - float(np.linalg.norm(goal - new.position)) + L * (ang - new_ang)
             if progress < 0.1 * want and resid + L * off > 0.5 * want:
                 continue  # neither progress nor the step's targets
-            clear, sub = self.motion(q, q_new, t, near)
-            if clear >= self.need:
+            ok, clear, sub = self.motion(q, q_new, t, near)
+            if ok:
                 status = StepStatus.MOVED if n_try < len(VARIANTS) else StepStatus.SHORTENED
                 return q_new, status, iters, resid, clear, sub, new_ang
         # no oriented step: the position-only step (which may move the tip, hold or flee)

@@ -211,16 +211,17 @@ def test_start_one_ulp_inside_the_margin_is_refused():
         vofabrik.plan(_touching(np.nextafter(_M, 1.0)))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core: a start with clearance in [margin, margin + RESOLUTION) is accepted by "
-    "validate_start, but the planner's motion check needs margin + RESOLUTION at every checked "
-    "configuration after the first, so a move away must leave that band within one sub-step; "
-    "here it never does: blocked at step 1",
-)
-def test_start_exactly_at_the_margin_can_move_away():
-    traj = vofabrik.plan(_touching(_M))
+@pytest.mark.parametrize("above", [0.0, 2.0**-11, 2.0**-10, 1.5e-3])
+def test_start_at_the_margin_can_move_away(above):
+    # the start is `above` clear of the margin, inside the band [margin, margin + RESOLUTION)
+    # where the motion check holds each pair at the margin instead of margin + RESOLUTION / 2
+    scene = _touching(_M - above)
+    assert start_clearance(scene)[0] == _M
+    traj = planned(scene)  # every point and sub-step checked with FCL
     assert len(traj.positions) > 1  # the goal lies away from the sphere
+    assert traj.steps[0].status is not vofabrik.StepStatus.HELD
+    assert traj.steps[0].clearance >= scene.margin
+    assert traj.steps[1].clearance >= scene.margin + vofabrik.planner.RESOLUTION  # out of it
 
 
 def test_touching_at_zero_margin_is_accepted_and_safe():
