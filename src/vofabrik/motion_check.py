@@ -368,25 +368,34 @@ def _accept(state, d_b, u):
 
 
 @njit(cache=True)
-def _second_order(arm, q, dq, acc, spheres, pairs, state, floor, u):
-    """Extend ``safe`` by the pairs' second-order bounds from ``q`` (``u`` along the motion);
-    the least ``safe``.
-
-    ``arm = (origins, axes, cap_frame, cap_a, cap_b, cap_r)``; ``spheres = (c, obs_r, vc)``:
-    the centres at ``q``'s time, radii, velocities per unit ``u``. A capsule's points move from
-    ``q`` by at most ``V h + A h² / 2`` over ``h`` of the motion (``V`` its end points' larger
-    speed at ``q``, relative to the sphere or to the other capsule's frame; ``A`` from
-    :func:`capsule_accel_table`). A sphere pair held by the margin (its floor below ``floor``)
-    also gets :func:`_plane_horizon`, which needs no slack above the floor.
-    """
-    origins, axes, cap_frame, cap_a, cap_b, cap_r = arm
-    c, obs_r, vc = spheres
-    pi, pk, n_obs = pairs
-    _, fl, _, safe, d_a = state
+def _kinematics(arm, q, dq):
+    """The capsules' end points at ``q`` and their velocities (:func:`endpoint_velocities`)."""
+    origins, axes, cap_frame, cap_a, cap_b, _ = arm
     F = frames(origins, axes, q)
     a = transform_points(F, cap_frame, cap_a)
     b = transform_points(F, cap_frame, cap_b)
     vel, rel = endpoint_velocities(F, axes, cap_frame, a, b, dq)
+    return a, b, vel, rel
+
+
+@njit(cache=True)
+def _second_order(arm, kin, acc, spheres, pairs, state, floor, u):
+    """Extend ``safe`` by the pairs' second-order bounds from the configuration ``u`` along the
+    motion; the least ``safe``.
+
+    ``arm = (origins, axes, cap_frame, cap_a, cap_b, cap_r)``; ``kin``: :func:`_kinematics` at
+    that configuration; ``spheres = (c, obs_r, vc)``: the centres at its time, radii,
+    velocities per unit ``u``. A capsule's points move from there by at most ``V h + A h² / 2``
+    over ``h`` of the motion (``V`` its end points' larger speed, relative to the sphere or to
+    the other capsule's frame; ``A`` from :func:`capsule_accel_table`). A sphere pair held by
+    the margin (its floor below ``floor``) also gets :func:`_plane_horizon`, which needs no
+    slack above the floor.
+    """
+    cap_frame, cap_r = arm[2], arm[5]
+    a, b, vel, rel = kin
+    c, obs_r, vc = spheres
+    pi, pk, n_obs = pairs
+    _, fl, _, safe, d_a = state
     lo = np.inf
     for p in range(pi.shape[0]):
         if safe[p] < 1.0:
@@ -481,12 +490,10 @@ def motion_clearance(
         for r in range(3):
             vc[k, r] = obs_v[k, r] * duration
     c = _centres(obs_c, obs_v, t0, np.empty_like(obs_c))
-    F = frames(origins, axes, q0)
-    a = transform_points(F, cap_frame, cap_a)
-    b = transform_points(F, cap_frame, cap_b)
+    kin0 = _kinematics(arm, q0, dq)
+    a, b, _, rel0 = kin0
     tab = capsule_motion_table(origins, cap_frame, cap_a, cap_b, q0, q1)
     acc = capsule_accel_table(origins, cap_frame, cap_a, cap_b, q0, q1)
-    _, rel0 = endpoint_velocities(F, axes, cap_frame, a, b, dq)
     # a capsule's speed anywhere along the motion is at most its speed at q0 plus `acc`, its
     # travel at most that speed plus half `acc`: both often far below the first-order bound
     travel = np.empty(cap_r.shape[0])
@@ -519,7 +526,7 @@ def motion_clearance(
     state_end = (rate, fl, np.full(P, need), state[3], d_a)  # the end must be `need` clear
     lo = _accept(state, d_a.copy(), 0.0)
     if lo < 1.0:
-        lo = _second_order(arm, q0, dq, acc, (c, obs_r, vc), pairs, state, floor, 0.0)
+        lo = _second_order(arm, kin0, acc, (c, obs_r, vc), pairs, state, floor, 0.0)
     u_a = 0.0
     stack_u = np.empty(_MAX_SPLITS + 1)
     stack_d = np.empty((2, P))  # grown on demand
@@ -559,7 +566,8 @@ def motion_clearance(
             if lo < 1.0:
                 _centres(obs_c, obs_v, t0 + u_a * duration, c)
                 sph = (c, obs_r, vc)
-                lo = _second_order(arm, q0 + u_a * dq, dq, acc, sph, pairs, state, floor, u_a)
+                kin = _kinematics(arm, q0 + u_a * dq, dq)
+                lo = _second_order(arm, kin, acc, sph, pairs, state, floor, u_a)
             top -= 1
             if top < 0 or not _proved(state, u_a, stack_d[top], stack_u[top]):
                 break
