@@ -57,6 +57,10 @@ TIP_WEIGHTS = (0.0, 4.0)
 #: limit); from a seed relaxed towards the tip it reaches that point, with the slack moved to a
 #: curl by the base.
 VARIANTS = ((0.0, 0.0), (4.0, 0.0), (0.0, 0.1), (4.0, 0.25), (0.0, -0.1), (4.0, -0.25))
+#: Warm start: a step's IK without relaxation starts from a prediction instead of the step's
+#: start when the prediction's tip is within this fraction of the tip's distance to the step's
+#: target (0: never); see :meth:`_Run.warm_start` and ``docs/algorithm.md``.
+WARM_RATIO = 0.2
 #: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
 REST = 0.0
 #: Extra clearance the tip's VO keeps, as a fraction of the last link's length [m/m] (the
@@ -282,6 +286,12 @@ class _Run:
         self._near_cache: _NearCache | None = None
         #: the last held step of a static scene: (arrays, q, target bytes, clearance, sub-steps)
         self._held: tuple[_Arrays, bytes, float, int] | None = None
+        #: the warm start's data (see :meth:`warm_start`): the last step that moved, (start,
+        #: end); during a step from that end, its start; the last straight configuration and
+        #: its line
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._prior: np.ndarray | None = None
+        self._line: tuple[np.ndarray, tuple[np.ndarray, np.ndarray, float]] | None = None
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         r = self.robot
@@ -468,12 +478,15 @@ class _Run:
         r, cm = self.robot, self.arr.cm
         q_init = q
         if st.straight is not None and seed.target_on_line(st.straight, target):
-            q_init = seed.straight_seed(r, q, lo, hi)
+            q_init = seed.straight_seed(r, q, lo, hi, seed.shortening(st.straight, target))
+            self._line = (np.array(q, dtype=np.float64), st.straight)
         elif relax != 0.0:
             ramp = np.arange(1, len(q) + 1) / len(q)
             if relax < 0.0:
                 ramp = ramp[::-1]
             q_init = np.clip(q * (1.0 - abs(relax) * ramp), lo, hi)
+        elif self._prior is not None:
+            q_init = self.warm_start(st, self._prior, target)
         return vo.vo_solve(
             r.origins,
             r.axes,
@@ -501,6 +514,31 @@ class _Run:
             self.inflate,
             cm.link_radius,
         )
+
+    def warm_start(self, st: _StepSetup, q_prev: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The IK's first chain for the step ``st`` towards ``target``, after a step from
+        ``q_prev`` to ``st.q``.
+
+        The candidates: the last step's motion repeated (:func:`vofabrik.seed.extrapolated`)
+        and, when ``target`` lies on the line along which the chain was last straight, its bend
+        scaled to the step's shortening (:func:`vofabrik.seed.scaled_bend`). The one whose tip
+        lies closest to ``target`` is taken if that is within :data:`WARM_RATIO` of the start's
+        distance; otherwise ``st.q``. Deterministic (a function of the run so far); it sets only
+        where FABRIK's passes begin, not the free pieces, range or checks of the step.
+        """
+        r = self.robot
+        best, best_d = st.q, WARM_RATIO * _norm(st.points[-1] - target)
+        guesses = [seed.extrapolated(q_prev, st.q, st.lo, st.hi)]
+        if self._line is not None and seed.target_on_line(self._line[1], target):
+            q_line, line = self._line
+            bend = seed.scaled_bend(q_line, line, st.q, st.points[-1], target, st.lo, st.hi)
+            if bend is not None:
+                guesses.append(bend)
+        for g in guesses:
+            d = seed.tip_distance(r.origins, r.axes, g, target)
+            if d < best_d:
+                best, best_d = g, d
+        return best
 
     def strain(self, q: np.ndarray) -> float:
         """How far ``q`` is into its joint ranges: ``Σ ((q - mid) / half_range)²`` over the
@@ -536,16 +574,28 @@ class _Run:
     def step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """One planning step from ``q`` at time ``t``: (new q, status, figures) or None.
 
-        In a static scene a step depends on ``q`` and ``goal`` only (not on ``t``), so a step
-        from the configuration where the last step held, towards the same goal, with the same
-        spheres, holds again: it is not recomputed (0 iterations recorded, the same figures).
+        In a static scene a step depends on ``q``, ``goal`` and the warm start's data (not on
+        ``t``), so a step from the configuration where the last step held, towards the same goal,
+        with the same spheres, holds again: it is not recomputed (0 iterations recorded, the same
+        figures). When ``q`` is where the last step that moved ended (held steps in between
+        leave it), the IK may start from a prediction (see :meth:`warm_start`).
         """
         key = q.tobytes() + goal.tobytes()
         held = self._held
         if held is not None and held[0] is self.arr and held[1] == key:
             return q.copy(), StepStatus.HELD, 0, 0.0, held[2], held[3]
-        out = self._step(q, goal, t)
+        last = self._last
+        warm = WARM_RATIO > 0.0 and last is not None and np.array_equal(last[1], q)
+        self._prior = last[0] if warm else None  # type: ignore[index]
+        try:
+            out = self._step(q, goal, t)
+        finally:
+            self._prior = None
         self._held = None
+        if out is None:
+            self._last = None
+        elif out[1] is not StepStatus.HELD:
+            self._last = (np.array(q, dtype=np.float64), out[0].copy())
         if out is not None and out[1] is StepStatus.HELD and len(self.arr.moving) == 0:
             self._held = (self.arr, key, out[4], out[5])
         return out

@@ -1,12 +1,18 @@
-"""Breaking the symmetry of a straight chain asked to shorten along its own line.
+"""Where a step's IK starts: the bent seed of a straight chain, and the warm start's predictions.
 
 When every node of the chain lies on the line from its first joint to its tip and the target lies
 on that line too, closer, FABRIK's passes keep the chain straight: each node is asked to move
 along the line, which no single joint can do, so nothing moves (Jacobian solvers stall there too).
 The planner then starts the IK from a bent seed: three joints near the base whose axes are
-parallel to each other and perpendicular to the line turn by ``+ε, -2ε, +ε``, a small hump that
-leaves the rest of the chain parallel to the line. From there FABRIK can grow the hump. The choice
-is deterministic; it needs no knowledge of the scene.
+parallel to each other and perpendicular to the line turn by ``+ε, -2ε, +ε``, a hump that leaves
+the rest of the chain parallel to the line, sized to the step's shortening where the step's range
+allows (:func:`hump_angle`). From there FABRIK can grow the hump.
+
+Once the arm moves, the planner may start a step's IK from a prediction instead of the step's
+start (``planner._Run.warm_start``): the last step's motion repeated (:func:`extrapolated`) or,
+while the chain retracts along the line it was straight on, its bend scaled to the step's
+shortening (:func:`scaled_bend`). Every choice here is deterministic and needs no knowledge of
+the scene; none changes what the IK's forward passes admit.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik.robot.kinematics import compose, compose_joint
 from vofabrik.robot.model import Robot
 
 #: Angle of the seed's hump [rad].
@@ -71,8 +78,25 @@ def target_on_line(line: tuple[np.ndarray, np.ndarray, float], target: np.ndarra
     return bool(np.linalg.norm(t_off) <= 1e-3 * length and t @ u < length)
 
 
-def straight_seed(robot: Robot, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The bent seed for a straight chain at ``q``, inside ``[lo, hi]`` (``q`` if none fits)."""
+def shortening(line: tuple[np.ndarray, np.ndarray, float], target: np.ndarray) -> float:
+    """How much closer to the base of a :func:`straight_line` ``target`` lies than its tip [m]."""
+    base, u, length = line
+    return float(length - (target - base) @ u)
+
+
+def straight_seed(
+    robot: Robot,
+    q: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    shortening: float | None = None,
+) -> np.ndarray:
+    """The bent seed for a straight chain at ``q``, inside ``[lo, hi]`` (``q`` if none fits).
+
+    ``shortening`` [m]: how much closer to its base the tip should come. Given, the hump's angle
+    is sized to it (:func:`hump_angle`), at most what ``[lo, hi]`` allows; otherwise it is
+    :data:`EPSILON`.
+    """
     f = robot.frames(q)
     pts = robot.forward_kinematics(q)
     u = pts[-1] - pts[0]
@@ -81,14 +105,104 @@ def straight_seed(robot: Robot, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -
     world_axes = [f[j + 1, :3, :3] @ robot.axes[j] for j in range(n)]
     part = max(3, int(np.ceil(HUMP_PART * n)))
     candidates = [j for j in range(min(part, n)) if abs(world_axes[j] @ u) < 1e-6]
+    best: np.ndarray | None = None
+    best_eps = 0.0
     for j1 in candidates:
         group = [k for k in candidates if k > j1 and abs(world_axes[k] @ world_axes[j1]) > 1 - 1e-9]
         if len(group) < 2:
             continue
         j2, j3 = group[0], group[1]
+        joints = (j1, j2, j3)
+        coef = np.array([s * float(world_axes[j] @ world_axes[j1]) for j, s in zip(joints, HUMP)])
+        if shortening is None:
+            eps = EPSILON
+        else:
+            span = float((pts[j3] - pts[j1]) @ u)
+            eps = min(hump_angle(shortening, span), _room(q, lo, hi, joints, coef))
         seed = np.array(q, dtype=np.float64)
-        for j, s in ((j1, 1.0), (j2, -2.0), (j3, 1.0)):
-            seed[j] += s * EPSILON * float(world_axes[j] @ world_axes[j1])
-        if np.all(seed >= lo) and np.all(seed <= hi):
-            return seed
-    return np.array(q, dtype=np.float64)
+        seed[list(joints)] += eps * coef
+        seed = np.minimum(np.maximum(seed, lo), hi)  # rounding at the room's edge
+        if np.all(seed >= lo) and np.all(seed <= hi) and eps > best_eps:
+            best, best_eps = seed, eps
+            if shortening is None or eps >= hump_angle(shortening, span):
+                break
+    return best if best is not None else np.array(q, dtype=np.float64)
+
+
+#: The hump's turns on its three joints, in units of its angle.
+HUMP = (1.0, -2.0, 1.0)
+
+
+def hump_angle(shortening: float, span: float) -> float:
+    """The hump angle ``ε`` [rad] that brings the tip ``shortening`` [m] closer to the base.
+
+    The three joints at ``x1 < x2 < x3`` along the line (``span = x3 - x1`` [m]) turn by
+    ``+ε, -2ε, +ε``: the links between them lean by ``±ε`` and the chain after ``x3`` stays
+    parallel to the line, ``span (1 - cos ε)`` closer to the base (on the line when ``x2`` is
+    midway; otherwise ``|x3 + x1 - 2 x2| sin ε`` off it). Capped at π/2 (the largest shortening a
+    hump gives is ``span``).
+    """
+    if span <= 0.0 or shortening <= 0.0:
+        return 0.0
+    return float(np.arccos(max(0.0, 1.0 - shortening / span)))
+
+
+def _room(
+    q: np.ndarray, lo: np.ndarray, hi: np.ndarray, joints: tuple[int, ...], coef: np.ndarray
+) -> float:
+    """The largest ``ε ≥ 0`` with ``q[joints] + ε coef`` inside ``[lo, hi]``."""
+    room = np.inf
+    for j, c in zip(joints, coef):
+        if c > 0.0:
+            room = min(room, (hi[j] - q[j]) / c)
+        elif c < 0.0:
+            room = min(room, (lo[j] - q[j]) / c)
+    return max(0.0, float(room))
+
+
+def extrapolated(q_prev: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The last step's motion ``q_prev → q`` repeated: ``q + (q - q_prev)`` clipped to the step's
+    range ``[lo, hi]`` (all ``(n,)`` [rad])."""
+    return np.minimum(np.maximum(2.0 * q - q_prev, lo), hi)
+
+
+def scaled_bend(
+    q_line: np.ndarray,
+    line: tuple[np.ndarray, np.ndarray, float],
+    q: np.ndarray,
+    tip: np.ndarray,
+    target: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> np.ndarray | None:
+    """The bend of a chain retracting along ``line`` scaled to the step's shortening.
+
+    ``q_line``: a configuration at which the chain was straight along ``line`` (a
+    :func:`straight_line`); ``q`` (tip at ``tip``) is bent from it. For small angles a bend
+    ``q_line + λ (q - q_line)`` shortens the chain along the line ``λ²`` times as much (every
+    link's lean scales by ``λ``, its shortening ``L (1 - cos φ)`` by ``λ²``), so
+    ``λ = sqrt(s_target / s_now)`` with the shortenings of ``target`` and ``tip``
+    (:func:`shortening`). Clipped to ``[lo, hi]``; None when the chain is not shortened yet or the
+    target is not closer than the line's end.
+    """
+    s_now = shortening(line, tip)
+    s_target = shortening(line, target)
+    if s_now <= 1e-9 * line[2] or s_target <= 0.0:
+        return None
+    lam = float(np.sqrt(s_target / s_now))
+    return np.minimum(np.maximum(q_line + lam * (q - q_line), lo), hi)
+
+
+@njit(cache=True)
+def tip_distance(origins: np.ndarray, axes: np.ndarray, q: np.ndarray, target: np.ndarray) -> float:
+    """Distance from the tip at ``q`` ``(n,)`` [rad] to ``target`` ``(3,)`` [m]."""
+    n = axes.shape[0]
+    F = np.empty((n + 2, 4, 4))
+    F[0] = np.eye(4)
+    for j in range(n):
+        compose_joint(F[j], origins[j], axes[j], q[j], F[j + 1])
+    compose(F[n], origins[n], F[n + 1])
+    d0 = F[n + 1, 0, 3] - target[0]
+    d1 = F[n + 1, 1, 3] - target[1]
+    d2 = F[n + 1, 2, 3] - target[2]
+    return float(np.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
