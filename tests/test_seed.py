@@ -145,8 +145,8 @@ def test_scaled_bend_meets_the_target_shortening_to_small_angle_accuracy(arm, ep
     s_now = seed.shortening(line, tip)
     target = base + (length - 2.0 * s_now) * u  # twice the shortening: λ = √2
     wide = np.full(arm.n_joints, 10.0)
-    g = seed.scaled_bend(q_line, line, q, tip, target, -wide, wide)
-    assert g is not None
+    g = seed.scaled_bend(q_line, base, u, length, q, tip, target, -wide, wide)
+    assert len(g) == arm.n_joints
     assert np.allclose(g, np.sqrt(2.0) * q)
     got = seed.shortening(line, arm.forward_kinematics(g)[-1])
     # a pure hump scaled by λ: span (1 - cos λε) against λ² span (1 - cos ε), a relative error
@@ -154,8 +154,20 @@ def test_scaled_bend_meets_the_target_shortening_to_small_angle_accuracy(arm, ep
     assert np.isclose(got, 0.6 * (1 - np.cos(np.sqrt(2.0) * eps)), rtol=1e-9)
     assert abs(got / (2.0 * s_now) - 1.0) <= 1.05 * eps**2 / 12
     # nothing to scale from a straight chain, or towards a target beyond the line's end
-    assert seed.scaled_bend(q_line, line, q_line, base + length * u, target, -wide, wide) is None
-    assert seed.scaled_bend(q_line, line, q, tip, base + 1.01 * length * u, -wide, wide) is None
+    assert (
+        len(
+            seed.scaled_bend(
+                q_line, base, u, length, q_line, base + length * u, target, -wide, wide
+            )
+        )
+        == 0
+    )
+    assert (
+        len(
+            seed.scaled_bend(q_line, base, u, length, q, tip, base + 1.01 * length * u, -wide, wide)
+        )
+        == 0
+    )
 
 
 def test_tip_distance_is_the_forward_kinematics_distance(arm):
@@ -180,15 +192,33 @@ def test_warm_start_stays_in_the_step_range_or_is_the_start():
     q1 = out[0]
     st = _setup(run, q1, scene.time_step)
     tip = st.points[-1]
+    ratio = planner.WARM_RATIO
     rng = np.random.default_rng(0)
-    for _ in range(50):
-        q_prev = q1 + rng.normal(scale=0.5, size=len(q1))
-        target = tip + rng.normal(scale=0.02, size=3)
+    taken = kept = 0
+    for k in range(100):
+        # the next configuration somewhere in the step's range (and beyond it, clipped)
+        q_next = q1 + rng.uniform(-1.5, 1.5) * (st.hi - st.lo) * rng.uniform(0, 1, len(q1))
+        q_prev = 2 * q1 - q_next
+        if k % 2:  # near the prediction's tip
+            target = run.robot.forward_kinematics(np.clip(q_next, st.lo, st.hi))[-1]
+            target = target + rng.normal(scale=0.002, size=3)
+        else:  # a step of 2 cm anywhere
+            d = rng.normal(size=3)
+            target = tip + 0.02 * d / np.linalg.norm(d)
         g = run.warm_start(st, q_prev, target)
         assert np.all(g >= st.lo) and np.all(g <= st.hi)
         d = seed.tip_distance(run.robot.origins, run.robot.axes, g, target)
-        if g is not st.q:  # taken only when it lands within WARM_RATIO of the start's distance
-            assert d < planner.WARM_RATIO * np.linalg.norm(tip - target)
+        if np.array_equal(g, q1):
+            kept += 1
+        else:  # taken only when it lands within WARM_RATIO of the start's distance
+            taken += 1
+            assert d < ratio * np.linalg.norm(tip - target)
+            ex = seed.extrapolated(q_prev, q1, st.lo, st.hi)
+            assert np.allclose(ex, np.clip(q_next, st.lo, st.hi), atol=1e-12)
+            q_line, (base, u, length) = run._line  # the chain was straight at q0
+            bend = seed.scaled_bend(q_line, base, u, length, q1, tip, target, st.lo, st.hi)
+            assert np.array_equal(g, ex) or np.array_equal(g, bend)
+    assert taken > 10 and kept > 10, (taken, kept)
 
 
 def test_warm_start_depends_only_on_the_run_so_far():

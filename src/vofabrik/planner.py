@@ -258,6 +258,11 @@ class _NearSlices:
     velocities: np.ndarray
 
 
+#: Placeholders for :meth:`_Run.warm_start` before the chain has been straight.
+_EMPTY = np.empty(0)
+_ZERO3 = np.zeros(3)
+
+
 class _Run:
     """State of one planning run."""
 
@@ -517,28 +522,35 @@ class _Run:
 
     def warm_start(self, st: _StepSetup, q_prev: np.ndarray, target: np.ndarray) -> np.ndarray:
         """The IK's first chain for the step ``st`` towards ``target``, after a step from
-        ``q_prev`` to ``st.q``.
+        ``q_prev`` to ``st.q`` (:func:`vofabrik.seed.warm_guess`).
 
-        The candidates: the last step's motion repeated (:func:`vofabrik.seed.extrapolated`)
-        and, when ``target`` lies on the line along which the chain was last straight, its bend
-        scaled to the step's shortening (:func:`vofabrik.seed.scaled_bend`). The one whose tip
-        lies closest to ``target`` is taken if that is within :data:`WARM_RATIO` of the start's
-        distance; otherwise ``st.q``. Deterministic (a function of the run so far); it sets only
-        where FABRIK's passes begin, not the free pieces, range or checks of the step.
+        The candidates: the last step's motion repeated and, when ``target`` lies on the line
+        along which the chain was last straight, its bend scaled to the step's shortening. The
+        one whose tip lies closest to ``target`` is taken if that is within :data:`WARM_RATIO`
+        of the start's distance; otherwise ``st.q``. Deterministic (a function of the run so
+        far); it sets only where FABRIK's passes begin, not the free pieces, range or checks of
+        the step.
         """
         r = self.robot
-        best, best_d = st.q, WARM_RATIO * _norm(st.points[-1] - target)
-        guesses = [seed.extrapolated(q_prev, st.q, st.lo, st.hi)]
-        if self._line is not None and seed.target_on_line(self._line[1], target):
-            q_line, line = self._line
-            bend = seed.scaled_bend(q_line, line, st.q, st.points[-1], target, st.lo, st.hi)
-            if bend is not None:
-                guesses.append(bend)
-        for g in guesses:
-            d = seed.tip_distance(r.origins, r.axes, g, target)
-            if d < best_d:
-                best, best_d = g, d
-        return best
+        if self._line is None:
+            q_line, (base, u, length) = _EMPTY, (_ZERO3, _ZERO3, 0.0)
+        else:
+            q_line, (base, u, length) = self._line
+        return seed.warm_guess(
+            r.origins,
+            r.axes,
+            q_prev,
+            st.q,
+            st.lo,
+            st.hi,
+            st.points[-1],
+            target,
+            WARM_RATIO,
+            q_line,
+            base,
+            u,
+            length,
+        )
 
     def strain(self, q: np.ndarray) -> float:
         """How far ``q`` is into its joint ranges: ``Σ ((q - mid) / half_range)²`` over the

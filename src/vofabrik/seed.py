@@ -160,37 +160,106 @@ def _room(
     return max(0.0, float(room))
 
 
+@njit(cache=True)
 def extrapolated(q_prev: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The last step's motion ``q_prev → q`` repeated: ``q + (q - q_prev)`` clipped to the step's
     range ``[lo, hi]`` (all ``(n,)`` [rad])."""
-    return np.minimum(np.maximum(2.0 * q - q_prev, lo), hi)
+    out = np.empty(q.shape[0])
+    for j in range(q.shape[0]):
+        out[j] = min(max(2.0 * q[j] - q_prev[j], lo[j]), hi[j])
+    return out
 
 
+@njit(cache=True)
 def scaled_bend(
     q_line: np.ndarray,
-    line: tuple[np.ndarray, np.ndarray, float],
+    base: np.ndarray,
+    u: np.ndarray,
+    length: float,
     q: np.ndarray,
     tip: np.ndarray,
     target: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
-) -> np.ndarray | None:
-    """The bend of a chain retracting along ``line`` scaled to the step's shortening.
+) -> np.ndarray:
+    """The bend of a chain retracting along a line, scaled to the step's shortening.
 
-    ``q_line``: a configuration at which the chain was straight along ``line`` (a
-    :func:`straight_line`); ``q`` (tip at ``tip``) is bent from it. For small angles a bend
-    ``q_line + λ (q - q_line)`` shortens the chain along the line ``λ²`` times as much (every
-    link's lean scales by ``λ``, its shortening ``L (1 - cos φ)`` by ``λ²``), so
-    ``λ = sqrt(s_target / s_now)`` with the shortenings of ``target`` and ``tip``
-    (:func:`shortening`). Clipped to ``[lo, hi]``; None when the chain is not shortened yet or the
-    target is not closer than the line's end.
+    ``q_line``: a configuration at which the chain was straight along the line from ``base``
+    [m] along the unit ``u``, ``length`` [m] long (a :func:`straight_line`); ``q`` (tip at
+    ``tip``) is bent from it. For small angles a bend ``q_line + λ (q - q_line)`` shortens the
+    chain along the line ``λ²`` times as much (every link's lean scales by ``λ``, its shortening
+    ``L (1 - cos φ)`` by ``λ²``), so ``λ = sqrt(s_target / s_now)`` with the shortenings of
+    ``target`` and ``tip`` (:func:`shortening`). Clipped to ``[lo, hi]``. Empty when the chain
+    is not shortened yet or the target is not closer than the line's end.
     """
-    s_now = shortening(line, tip)
-    s_target = shortening(line, target)
-    if s_now <= 1e-9 * line[2] or s_target <= 0.0:
-        return None
-    lam = float(np.sqrt(s_target / s_now))
-    return np.minimum(np.maximum(q_line + lam * (q - q_line), lo), hi)
+    s_now = length - _dot_from(tip, base, u)
+    s_target = length - _dot_from(target, base, u)
+    if s_now <= 1e-9 * length or s_target <= 0.0:
+        return np.empty(0)
+    lam = np.sqrt(s_target / s_now)
+    out = np.empty(q.shape[0])
+    for j in range(q.shape[0]):
+        out[j] = min(max(q_line[j] + lam * (q[j] - q_line[j]), lo[j]), hi[j])
+    return out
+
+
+@njit(cache=True, inline="always")
+def _dot_from(x: np.ndarray, base: np.ndarray, u: np.ndarray) -> float:
+    """``(x - base) · u``."""
+    return (x[0] - base[0]) * u[0] + (x[1] - base[1]) * u[1] + (x[2] - base[2]) * u[2]
+
+
+@njit(cache=True)
+def _on_line(base: np.ndarray, u: np.ndarray, length: float, target: np.ndarray) -> bool:
+    """:func:`target_on_line`, compiled."""
+    along = _dot_from(target, base, u)
+    off = 0.0
+    for r in range(3):
+        d = target[r] - base[r] - along * u[r]
+        off += d * d
+    return np.sqrt(off) <= 1e-3 * length and along < length
+
+
+@njit(cache=True)
+def warm_guess(
+    origins: np.ndarray,
+    axes: np.ndarray,
+    q_prev: np.ndarray,
+    q: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    tip: np.ndarray,
+    target: np.ndarray,
+    ratio: float,
+    q_line: np.ndarray,
+    base: np.ndarray,
+    u: np.ndarray,
+    length: float,
+) -> np.ndarray:
+    """The warm start of a step from ``q`` (tip at ``tip`` [m]) towards ``target`` [m], after a
+    step from ``q_prev``; all configurations ``(n,)`` [rad] within ``[lo, hi]``.
+
+    The candidates: :func:`extrapolated` and, when ``q_line`` is not empty and ``target`` lies
+    on its line (``base``, ``u``, ``length``; :func:`target_on_line`), :func:`scaled_bend`. The
+    one whose tip lies closest to ``target`` if that is below ``ratio`` times the distance from
+    ``tip``; else ``q`` itself.
+    """
+    d0 = 0.0
+    for r in range(3):
+        d0 += (tip[r] - target[r]) ** 2
+    best = q
+    best_d = ratio * np.sqrt(d0)
+    g = extrapolated(q_prev, q, lo, hi)
+    d = tip_distance(origins, axes, g, target)
+    if d < best_d:
+        best, best_d = g, d
+    if q_line.shape[0] == q.shape[0] and _on_line(base, u, length, target):
+        g = scaled_bend(q_line, base, u, length, q, tip, target, lo, hi)
+        if g.shape[0] == q.shape[0]:
+            d = tip_distance(origins, axes, g, target)
+            if d < best_d:
+                best, best_d = g, d
+    return best
 
 
 @njit(cache=True)
