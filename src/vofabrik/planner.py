@@ -587,33 +587,39 @@ class _Run:
         """One planning step from ``q`` at time ``t``: (new q, status, figures) or None.
 
         In a static scene a step depends on ``q``, ``goal`` and the warm start's data (not on
-        ``t``), so a step from the configuration where the last step held, towards the same goal,
-        with the same spheres, holds again: it is not recomputed (0 iterations recorded, the same
-        figures). When ``q`` is where the last step that moved ended (held steps in between
-        leave it), the IK may start from a prediction (see :meth:`warm_start`).
+        ``t``; a held step leaves that data as it was), so a step from the configuration where
+        the last step held, towards the same goal, with the same spheres, holds again: it is not
+        recomputed (0 iterations recorded, the same figures).
         """
         key = q.tobytes() + goal.tobytes()
         held = self._held
         if held is not None and held[0] is self.arr and held[1] == key:
             return q.copy(), StepStatus.HELD, 0, 0.0, held[2], held[3]
-        last = self._last
-        warm = WARM_RATIO > 0.0 and last is not None and np.array_equal(last[1], q)
-        self._prior = last[0] if warm else None  # type: ignore[index]
-        try:
-            out = self._step(q, goal, t)
-        finally:
-            self._prior = None
+        out = self._step(q, goal, t)
         self._held = None
-        if out is None:
-            self._last = None
-        elif out[1] is not StepStatus.HELD:
-            self._last = (np.array(q, dtype=np.float64), out[0].copy())
         if out is not None and out[1] is StepStatus.HELD and len(self.arr.moving) == 0:
             self._held = (self.arr, key, out[4], out[5])
         return out
 
     def _step(self, q: np.ndarray, goal: np.ndarray, t: float):
-        """:meth:`step`, computed."""
+        """:meth:`step`, computed. When ``q`` is where the last step that moved ended (held
+        steps in between leave it), the IK may start from a prediction (see
+        :meth:`warm_start`)."""
+        last = self._last
+        warm = WARM_RATIO > 0.0 and last is not None and np.array_equal(last[1], q)
+        self._prior = last[0] if warm else None  # type: ignore[index]
+        try:
+            out = self._solve_step(q, goal, t)
+        finally:
+            self._prior = None
+        if out is None:
+            self._last = None
+        elif out[1] is not StepStatus.HELD:
+            self._last = (np.array(q, dtype=np.float64), out[0].copy())
+        return out
+
+    def _solve_step(self, q: np.ndarray, goal: np.ndarray, t: float):
+        """The work of :meth:`_step`."""
         near = self.step_near(q, t)
         st = self.setup(q, t, near)
         tip = st.points[-1]
