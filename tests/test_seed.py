@@ -183,7 +183,12 @@ def _setup(run, q, t=0.0):
     return run.setup(q, t, run.near(q, t, planner.NEAR))
 
 
-def test_warm_start_stays_in_the_step_range_or_is_the_start():
+@pytest.mark.parametrize("extrapolate", [False, True])
+def test_warm_start_stays_in_the_step_range_or_is_the_start(monkeypatch, extrapolate):
+    """Whatever the last motion, the warm start is inside the step's range; it differs from the
+    start only for a candidate (the extrapolation when switched on, or the scaled bend) that
+    lands within WARM_RATIO of the start's distance."""
+    monkeypatch.setattr(planner, "WARM_EXTRAPOLATE", extrapolate)
     scene = vofabrik.load_scene("cavity-extended")
     run = planner._Run(scene, planner.RESOLUTION)
     q0 = np.array(scene.start, dtype=float)
@@ -217,8 +222,10 @@ def test_warm_start_stays_in_the_step_range_or_is_the_start():
             assert np.allclose(ex, np.clip(q_next, st.lo, st.hi), atol=1e-12)
             q_line, (base, u, length) = run._line  # the chain was straight at q0
             bend = seed.scaled_bend(q_line, base, u, length, q1, tip, target, st.lo, st.hi)
-            assert np.array_equal(g, ex) or np.array_equal(g, bend)
-    assert taken > 10 and kept > 10, (taken, kept)
+            assert (extrapolate and np.array_equal(g, ex)) or np.array_equal(g, bend)
+    assert kept > 10, kept
+    if extrapolate:  # the predictions near their tip's target are taken
+        assert taken > 10, taken
 
 
 def test_warm_start_depends_only_on_the_run_so_far():
@@ -251,6 +258,22 @@ def test_warm_start_cuts_the_retractions_iterations(monkeypatch):
         assert traj.goals[0].status is vofabrik.GoalStatus.REACHED
         step = np.abs(np.diff(traj.positions, axis=0))
         assert np.all(step <= scene.robot.velocity * scene.time_step)
-    its_warm = sum(s.iterations for s in warm.steps)
-    its_cold = sum(s.iterations for s in cold.steps)
-    assert its_warm < 0.75 * its_cold, (its_warm, its_cold)
+    its_warm = [s.iterations for s in warm.steps]
+    its_cold = [s.iterations for s in cold.steps]
+    assert sum(its_warm) < 0.75 * sum(its_cold), (its_warm, its_cold)
+    # after the first step the scaled bend starts the retracting chain within the tolerance
+    assert its_warm[1:9].count(1) >= 5, its_warm
+
+
+def test_default_warm_start_leaves_a_scene_without_a_straight_retraction_unchanged(monkeypatch):
+    """Only the scaled bend is on by default: where the chain never retracts along its own line
+    (the moving sphere: the first target is off the arm's line), the trajectory is the same bit
+    for bit as with no warm start."""
+    from scenes import moving_sphere
+
+    scene = moving_sphere()
+    default = vofabrik.plan(scene)
+    monkeypatch.setattr(planner, "WARM_RATIO", 0.0)
+    cold = vofabrik.plan(scene)
+    assert default.positions.tobytes() == cold.positions.tobytes()
+    assert [s.iterations for s in default.steps] == [s.iterations for s in cold.steps]

@@ -61,6 +61,13 @@ VARIANTS = ((0.0, 0.0), (4.0, 0.0), (0.0, 0.1), (4.0, 0.25), (0.0, -0.1), (4.0, 
 #: start when the prediction's tip is within this fraction of the tip's distance to the step's
 #: target (0: never); see :meth:`_Run.warm_start` and ``docs/algorithm.md``.
 WARM_RATIO = 0.2
+#: Whether the warm start also tries the last step's motion repeated (off: only the scaled bend
+#: of a straight chain's retraction). Measured in ``docs/algorithm.md``: on ``cavity-extended``
+#: it halves the IK iterations again (183 against 318) and puts the median step at one
+#: iteration, but moves the joints more per step (mean absolute 0.0071 against 0.0064 rad) and
+#: changes the outcome of scenes the planner only just solves (sphere-on-path, the dropping
+#: blob of ``tests/test_sensed.py``) with the ratio; so it is left off.
+WARM_EXTRAPOLATE = False
 #: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
 REST = 0.0
 #: Extra clearance the tip's VO keeps, as a fraction of the last link's length [m/m] (the
@@ -524,12 +531,12 @@ class _Run:
         """The IK's first chain for the step ``st`` towards ``target``, after a step from
         ``q_prev`` to ``st.q`` (:func:`vofabrik.seed.warm_guess`).
 
-        The candidates: the last step's motion repeated and, when ``target`` lies on the line
-        along which the chain was last straight, its bend scaled to the step's shortening. The
-        one whose tip lies closest to ``target`` is taken if that is within :data:`WARM_RATIO`
-        of the start's distance; otherwise ``st.q``. Deterministic (a function of the run so
-        far); it sets only where FABRIK's passes begin, not the free pieces, range or checks of
-        the step.
+        The candidates: the last step's motion repeated (if :data:`WARM_EXTRAPOLATE`) and, when
+        ``target`` lies on the line along which the chain was last straight, its bend scaled to
+        the step's shortening. The one whose tip lies closest to ``target`` is taken if that is
+        within :data:`WARM_RATIO` of the start's distance; otherwise ``st.q``. Deterministic (a
+        function of the run so far); it sets only where FABRIK's passes begin, not the free
+        pieces, range or checks of the step.
         """
         r = self.robot
         if self._line is None:
@@ -546,6 +553,7 @@ class _Run:
             st.points[-1],
             target,
             WARM_RATIO,
+            WARM_EXTRAPOLATE,
             q_line,
             base,
             u,

@@ -231,6 +231,7 @@ def warm_guess(
     tip: np.ndarray,
     target: np.ndarray,
     ratio: float,
+    extrapolate: bool,
     q_line: np.ndarray,
     base: np.ndarray,
     u: np.ndarray,
@@ -239,20 +240,21 @@ def warm_guess(
     """The warm start of a step from ``q`` (tip at ``tip`` [m]) towards ``target`` [m], after a
     step from ``q_prev``; all configurations ``(n,)`` [rad] within ``[lo, hi]``.
 
-    The candidates: :func:`extrapolated` and, when ``q_line`` is not empty and ``target`` lies
-    on its line (``base``, ``u``, ``length``; :func:`target_on_line`), :func:`scaled_bend`. The
-    one whose tip lies closest to ``target`` if that is below ``ratio`` times the distance from
-    ``tip``; else ``q`` itself.
+    The candidates: :func:`extrapolated` (if ``extrapolate``) and, when ``q_line`` is not empty
+    and ``target`` lies on its line (``base``, ``u``, ``length``; :func:`target_on_line`),
+    :func:`scaled_bend`. The one whose tip lies closest to ``target`` if that is below ``ratio``
+    times the distance from ``tip``; else ``q`` itself.
     """
     d0 = 0.0
     for r in range(3):
         d0 += (tip[r] - target[r]) ** 2
     best = q
     best_d = ratio * np.sqrt(d0)
-    g = extrapolated(q_prev, q, lo, hi)
-    d = tip_distance(origins, axes, g, target)
-    if d < best_d:
-        best, best_d = g, d
+    if extrapolate:
+        g = extrapolated(q_prev, q, lo, hi)
+        d = tip_distance(origins, axes, g, target)
+        if d < best_d:
+            best, best_d = g, d
     if q_line.shape[0] == q.shape[0] and _on_line(base, u, length, target):
         g = scaled_bend(q_line, base, u, length, q, tip, target, lo, hi)
         if g.shape[0] == q.shape[0]:
