@@ -497,7 +497,7 @@ class _Run:
             if relax < 0.0:
                 ramp = ramp[::-1]
             q_init = np.clip(q * (1.0 - abs(relax) * ramp), lo, hi)
-        elif self._prior is not None:
+        elif self._prior is not None and (WARM_EXTRAPOLATE or self._line is not None):
             q_init = self.warm_start(st, self._prior, target)
         return vo.vo_solve(
             r.origins,
@@ -539,10 +539,15 @@ class _Run:
         pieces, range or checks of the step.
         """
         r = self.robot
-        if self._line is None:
-            q_line, (base, u, length) = _EMPTY, (_ZERO3, _ZERO3, 0.0)
-        else:
+        q_line, (base, u, length) = _EMPTY, (_ZERO3, _ZERO3, 0.0)
+        if self._line is not None:
             q_line, (base, u, length) = self._line
+            if not seed.on_line(base, u, length, st.points[-1]):
+                # the tip has left the line: the retraction is over (a cheaper step from now on)
+                self._line = None
+                q_line, (base, u, length) = _EMPTY, (_ZERO3, _ZERO3, 0.0)
+                if not WARM_EXTRAPOLATE:
+                    return st.q
         return seed.warm_guess(
             r.origins,
             r.axes,
@@ -614,7 +619,9 @@ class _Run:
         steps in between leave it), the IK may start from a prediction (see
         :meth:`warm_start`)."""
         last = self._last
-        warm = WARM_RATIO > 0.0 and last is not None and np.array_equal(last[1], q)
+        warm = (
+            WARM_RATIO > 0.0 and last is not None and (last[1] is q or np.array_equal(last[1], q))
+        )
         self._prior = last[0] if warm else None  # type: ignore[index]
         try:
             out = self._solve_step(q, goal, t)
@@ -623,7 +630,8 @@ class _Run:
         if out is None:
             self._last = None
         elif out[1] is not StepStatus.HELD:
-            self._last = (np.array(q, dtype=np.float64), out[0].copy())
+            # the arrays themselves: the planner does not change a configuration once returned
+            self._last = (q, out[0])
         return out
 
     def _solve_step(self, q: np.ndarray, goal: np.ndarray, t: float):

@@ -210,8 +210,8 @@ def _dot_from(x: np.ndarray, base: np.ndarray, u: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def _on_line(base: np.ndarray, u: np.ndarray, length: float, target: np.ndarray) -> bool:
-    """:func:`target_on_line`, compiled."""
+def on_line(base: np.ndarray, u: np.ndarray, length: float, target: np.ndarray) -> bool:
+    """:func:`target_on_line` of the line (``base``, unit ``u``, ``length``), compiled."""
     along = _dot_from(target, base, u)
     off = 0.0
     for r in range(3):
@@ -255,7 +255,7 @@ def warm_guess(
         d = tip_distance(origins, axes, g, target)
         if d < best_d:
             best, best_d = g, d
-    if q_line.shape[0] == q.shape[0] and _on_line(base, u, length, target):
+    if q_line.shape[0] == q.shape[0] and on_line(base, u, length, target):
         g = scaled_bend(q_line, base, u, length, q, tip, target, lo, hi)
         if g.shape[0] == q.shape[0]:
             d = tip_distance(origins, axes, g, target)
