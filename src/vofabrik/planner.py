@@ -63,10 +63,10 @@ VARIANTS = ((0.0, 0.0), (4.0, 0.0), (0.0, 0.1), (4.0, 0.25), (0.0, -0.1), (4.0, 
 WARM_RATIO = 0.2
 #: Whether the warm start also tries the last step's motion repeated (off: only the scaled bend
 #: of a straight chain's retraction). Measured in ``docs/algorithm.md``: on ``cavity-extended``
-#: it halves the IK iterations again (183 against 318) and puts the median step at one
-#: iteration, but moves the joints more per step (mean absolute 0.0071 against 0.0064 rad) and
-#: changes the outcome of scenes the planner only just solves (sphere-on-path, the dropping
-#: blob of ``tests/test_sensed.py``) with the ratio; so it is left off.
+#: it nearly halves the IK iterations again (183 against 318) and puts the median step at one
+#: iteration, but moves the joints more (smoothness 0.00179 against 0.00164 rad) and changes the
+#: outcome of scenes the planner only just solves (sphere-on-path, the dropping blob of
+#: ``tests/test_sensed.py``) with the ratio; so it is left off.
 WARM_EXTRAPOLATE = False
 #: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
 REST = 0.0
