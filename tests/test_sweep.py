@@ -227,13 +227,28 @@ def test_resume_after_a_run_limit_plans_exactly_the_rest(folder, serial):
     assert [r.index for r in rev.rows] == [0, 1, 2, 3]
 
 
-def test_a_killed_sweep_loses_only_the_runs_in_flight(folder, serial):
+#: 60 targets: enough that the sweep cannot finish between the journal's second row and the kill
+#: (with the 4-run grid it sometimes did, each run being a few milliseconds)
+KILL_GRID = (
+    GRID.replace("name: small-map", "name: kill-map")
+    .replace(
+        "x: {min: 2.6, max: 2.7, step: 0.1}\n  y: [-0.1, 0.1]",
+        "x: {min: 2.5, max: 2.7, step: 0.1}\n  y: {min: -0.2, max: 0.2, step: 0.1}\n"
+        "  z: [-0.1, 0.0, 0.1]",
+    )
+    .replace("\n  z: 0.0\n", "\n")
+)
+
+
+def test_a_killed_sweep_loses_only_the_runs_in_flight(folder):
     """kill -9 after two rows reached the journal; the rerun plans exactly the missing runs."""
+    grid = write(folder, "kill-grid.yaml", KILL_GRID)
+    assert len(sweep.load_sweep(grid).runs) == 45
     out = folder / "killed.csv"
     journal = Journal.for_table(out)
     env = {**os.environ, "PYTHONPATH": str(Path(sweep.__file__).parents[2])}
     p = subprocess.Popen(
-        [sys.executable, "-m", "vofabrik.cli", "sweep", str(folder / "grid.yaml"), "-o", str(out),
+        [sys.executable, "-m", "vofabrik.cli", "sweep", str(grid), "-o", str(out),
          "--workers", "1", "--quiet"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
@@ -247,12 +262,13 @@ def test_a_killed_sweep_loses_only_the_runs_in_flight(folder, serial):
     assert p.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
     assert not out.exists()
     finished = {r.run_id for r in Journal(journal).read()}
-    assert 2 <= len(finished) < 4
+    assert 2 <= len(finished) < 45
     with journal.open("a") as f:
         f.write('{"index": 3, "run_id": "cut sh')  # a line a kill cut short is skipped
-    rest = sweep.run(folder / "grid.yaml", out, workers=1, quiet=True)
-    assert rest.resumed == len(finished) and rest.ran == 4 - len(finished)
-    assert fixed(rest.rows) == fixed(serial.rows)
+    rest = sweep.run(grid, out, workers=1, quiet=True)
+    assert rest.resumed == len(finished) and rest.ran == 45 - len(finished)
+    whole = sweep.run(grid, folder / "kill-serial.csv", workers=1, quiet=True)
+    assert fixed(rest.rows) == fixed(whole.rows)
     assert not journal.exists()
 
 
