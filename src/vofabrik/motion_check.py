@@ -20,6 +20,30 @@ from vofabrik.safety import _bounding, _capsule_lists, _pair_lower_bound
 
 
 @njit(cache=True)
+def _offsets(origins):
+    """The length of each fixed joint offset ``origins[k]``'s translation [m], ``(n + 1,)``."""
+    seg = np.empty(origins.shape[0])
+    for k in range(origins.shape[0]):
+        o = origins[k]
+        seg[k] = np.sqrt(o[0, 3] ** 2 + o[1, 3] ** 2 + o[2, 3] ** 2)
+    return seg
+
+
+@njit(cache=True, inline="always")
+def _first_lever(cap_a, cap_b, i, f, seg):
+    """Capsule ``i``'s farthest end point from its frame ``f``'s origin, plus the tip offset
+    when ``f`` is the tip frame: its lever about the nearest joint before it [m]."""
+    lever = max(
+        np.sqrt(cap_a[i, 0] ** 2 + cap_a[i, 1] ** 2 + cap_a[i, 2] ** 2),
+        np.sqrt(cap_b[i, 0] ** 2 + cap_b[i, 1] ** 2 + cap_b[i, 2] ** 2),
+    )
+    n = seg.shape[0] - 1
+    if f == n + 1:  # the tip frame sits the tip offset beyond the last pivot
+        lever += seg[n]
+    return lever
+
+
+@njit(cache=True)
 def capsule_motion_table(origins, cap_frame, cap_a, cap_b, q0, q1):
     """Bounds on how far the joints from ``j`` on move each capsule along ``q0 → q1`` [m].
 
@@ -33,20 +57,11 @@ def capsule_motion_table(origins, cap_frame, cap_a, cap_b, q0, q1):
     """
     n = q0.shape[0]
     m = cap_frame.shape[0]
-    seg = np.empty(n + 1)
-    for k in range(n + 1):
-        o = origins[k]
-        seg[k] = np.sqrt(o[0, 3] ** 2 + o[1, 3] ** 2 + o[2, 3] ** 2)
+    seg = _offsets(origins)
     out = np.zeros((m, n + 1))
     for i in range(m):
         f = cap_frame[i]
-        tail = max(
-            np.sqrt(cap_a[i, 0] ** 2 + cap_a[i, 1] ** 2 + cap_a[i, 2] ** 2),
-            np.sqrt(cap_b[i, 0] ** 2 + cap_b[i, 1] ** 2 + cap_b[i, 2] ** 2),
-        )
-        lever = tail
-        if f == n + 1:  # the tip frame sits the tip offset beyond the last pivot
-            lever += seg[n]
+        lever = _first_lever(cap_a, cap_b, i, f, seg)
         acc = 0.0
         for j in range(min(f, n) - 1, -1, -1):  # joints before frame f, nearest first
             acc += abs(q1[j] - q0[j]) * lever
@@ -80,23 +95,14 @@ def capsule_accel_table(origins, cap_frame, cap_a, cap_b, q0, q1):
     """
     n = q0.shape[0]
     m = cap_frame.shape[0]
-    seg = np.empty(n + 1)
-    for k in range(n + 1):
-        o = origins[k]
-        seg[k] = np.sqrt(o[0, 3] ** 2 + o[1, 3] ** 2 + o[2, 3] ** 2)
+    seg = _offsets(origins)
     pre = np.zeros(n + 1)  # pre[j] = S_j
     for j in range(n):
         pre[j + 1] = pre[j] + abs(q1[j] - q0[j])
     out = np.zeros((m, n + 1))
     for i in range(m):
         f = cap_frame[i]
-        tail = max(
-            np.sqrt(cap_a[i, 0] ** 2 + cap_a[i, 1] ** 2 + cap_a[i, 2] ** 2),
-            np.sqrt(cap_b[i, 0] ** 2 + cap_b[i, 1] ** 2 + cap_b[i, 2] ** 2),
-        )
-        lever = tail
-        if f == n + 1:
-            lever += seg[n]
+        lever = _first_lever(cap_a, cap_b, i, f, seg)
         acc = 0.0
         for j in range(min(f, n) - 1, -1, -1):
             w = abs(q1[j] - q0[j])

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.robot.kinematics import compose, compose_joint
+from vofabrik.robot.kinematics import frames
 from vofabrik.robot.model import Robot
 
 #: Angle of the seed's hump [rad].
@@ -268,11 +268,7 @@ def warm_guess(
 def tip_distance(origins: np.ndarray, axes: np.ndarray, q: np.ndarray, target: np.ndarray) -> float:
     """Distance from the tip at ``q`` ``(n,)`` [rad] to ``target`` ``(3,)`` [m]."""
     n = axes.shape[0]
-    F = np.empty((n + 2, 4, 4))
-    F[0] = np.eye(4)
-    for j in range(n):
-        compose_joint(F[j], origins[j], axes[j], q[j], F[j + 1])
-    compose(F[n], origins[n], F[n + 1])
+    F = frames(origins, axes, q)
     d0 = F[n + 1, 0, 3] - target[0]
     d1 = F[n + 1, 1, 3] - target[1]
     d2 = F[n + 1, 2, 3] - target[2]
