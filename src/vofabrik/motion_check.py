@@ -439,6 +439,25 @@ def _centres(obs_c, obs_v, t, out):
 
 
 @njit(cache=True)
+def capsule_travel(origins, axes, cap_frame, cap_a, cap_b, cap_r, q0, q1):
+    """How far each capsule's points can move along ``q0 → q1`` [m], ``(m,)``.
+
+    The first-order bound (:func:`capsule_motion_table`) capped by the capsule's speed at ``q0``
+    plus half its acceleration bound (:func:`capsule_accel_table`): the travel
+    :func:`motion_clearance` builds each capsule's sphere list with (computed the same way), so
+    every sphere on a list lies within ``max(travel) + need`` of the arm at ``q0``, and so does
+    every sphere within ``need`` of it at ``q1``.
+    """
+    _, _, _, rel0 = _kinematics((origins, axes, cap_frame, cap_a, cap_b, cap_r), q0, q1 - q0)
+    tab = capsule_motion_table(origins, cap_frame, cap_a, cap_b, q0, q1)
+    acc = capsule_accel_table(origins, cap_frame, cap_a, cap_b, q0, q1)
+    out = np.empty(cap_r.shape[0])
+    for i in range(cap_r.shape[0]):
+        out[i] = min(tab[i, 0], rel0[i, 0] + 0.5 * acc[i, 0])
+    return out
+
+
+@njit(cache=True)
 def motion_clearance(
     origins,
     axes,

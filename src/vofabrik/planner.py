@@ -389,15 +389,22 @@ class _Run:
         r, c, a = self.robot, self.robot.capsules, self.arr
         t1 = t0 + self.ts
         bound = safety.motion_bound(q0, q1, a.cm.reach)
+        static = len(a.moving) == 0
         reuse = near is not None and 2.0 * bound + self.need + self.res <= NEAR
-        if near is not None and len(a.moving) == 0 and bound + self.need + 1e-9 <= NEAR:
-            # static spheres: every sphere within `need` of a capsule at q1, or within its bound
+        if static and bound + self.need + 1e-9 > NEAR:
+            # the whole-arm bound is loose where base joints turn (the straight retraction):
+            # the capsules' own travel, as the motion check computes it, is the bound to use
+            travel = motion_check.capsule_travel(
+                r.origins, r.axes, c.frame, c.a, c.b, c.radius, q0, q1
+            )
+            bound = float(travel.max(initial=0.0))
+        if near is not None and static and bound + self.need + 1e-9 <= NEAR:
+            # static spheres: every sphere within `need` of a capsule at q1, or within its travel
             # plus `need` at q0, lies within NEAR of the arm at q0; the end check's verdict and
             # the motion check's per-capsule lists (hence every figure) come out the same
             reuse = True
         sl = self.sliced(near) if reuse else None  # type: ignore[arg-type]
         # the end configuration first: one query that rejects most failing moves cheaply
-        static = len(a.moving) == 0
         if sl is not None:
             end_c, end_r = sl.centers if static else sl.centers + t1 * sl.velocities, sl.radii
         else:
@@ -413,7 +420,7 @@ class _Run:
         if sl is not None:
             idx_c, idx_r, idx_v = sl.centers, sl.radii, sl.velocities
         else:
-            # static: each capsule's list (spheres within its bound plus `need`, at q0) lies
+            # static: each capsule's list (spheres within its travel plus `need`, at q0) lies
             # within `bound + need` of the arm at q0, the same lists as from a wider query
             reach = bound + self.need + 1e-9 if static else 2.0 * bound + self.need + self.res
             idx = self.near(q0, t0, reach)
