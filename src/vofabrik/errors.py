@@ -58,6 +58,22 @@ class InvalidInputError(VofabrikError, ValueError):
         self.value = value
 
 
+class FileFieldError(InvalidInputError):
+    """A file (or frame) with a bad field; the message names the source and the field.
+
+    Attributes:
+        source: The file path (or frame label) that was read.
+        field: The offending field. value: Its value. reason: What is wrong with it.
+    """
+
+    def __init__(self, source: str, field: str, value: object, reason: str):
+        VofabrikError.__init__(self, f"{source}: {field}: {reason} (got {value!r})")
+        self.source = source
+        self.field = field
+        self.value = value
+        self.reason = reason
+
+
 class JointLimitError(VofabrikError, ValueError):
     """A configuration with a joint outside its limits.
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.robot.kinematics import compose, compose_joint, rotation
+from vofabrik.robot.kinematics import compose, compose_joint, rotation_into
 
 TWO_PI = 2.0 * np.pi
 
@@ -188,16 +188,25 @@ def joint_pulls(
     return sa, sb
 
 
-@njit(cache=True)
-def place_joint(T: np.ndarray, axis: np.ndarray, angle: float, out: np.ndarray) -> None:
-    """Write the child frame ``T @ Rot(axis, angle)`` into ``out`` (all ``(4, 4)``)."""
-    R = rotation(axis, angle)
+@njit(cache=True, inline="always")
+def place_joint_into(
+    T: np.ndarray, axis: np.ndarray, angle: float, out: np.ndarray, R: np.ndarray
+) -> None:
+    """Write the child frame ``T @ Rot(axis, angle)`` into ``out`` (all ``(4, 4)``), with the
+    rotation in the caller's scratch ``R`` ``(3, 3)``."""
+    rotation_into(axis, angle, R)
     for r in range(3):
         for c in range(3):
             out[r, c] = T[r, 0] * R[0, c] + T[r, 1] * R[1, c] + T[r, 2] * R[2, c]
         out[r, 3] = T[r, 3]
     out[3, :3] = 0.0
     out[3, 3] = 1.0
+
+
+@njit(cache=True)
+def place_joint(T: np.ndarray, axis: np.ndarray, angle: float, out: np.ndarray) -> None:
+    """Write the child frame ``T @ Rot(axis, angle)`` into ``out`` (all ``(4, 4)``)."""
+    place_joint_into(T, axis, angle, out, np.empty((3, 3)))
 
 
 @njit(cache=True)

@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_chain
+from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_chain, place_joint_into
 from vofabrik.geometry.intervals import (
     free_piece_into,
     point_interval_in_range,
@@ -388,30 +388,6 @@ def _scratch(
     )
 
 
-@njit(cache=True, inline="always")
-def _place_joint(T: np.ndarray, axis: np.ndarray, angle: float, out: np.ndarray, R: np.ndarray):
-    """:func:`vofabrik.fabrik.place_joint` with the rotation in the scratch ``R`` (same values)."""
-    x, y, z = axis[0], axis[1], axis[2]
-    c = np.cos(angle)
-    s = np.sin(angle)
-    v = 1.0 - c
-    R[0, 0] = c + x * x * v
-    R[0, 1] = x * y * v - z * s
-    R[0, 2] = x * z * v + y * s
-    R[1, 0] = y * x * v + z * s
-    R[1, 1] = c + y * y * v
-    R[1, 2] = y * z * v - x * s
-    R[2, 0] = z * x * v - y * s
-    R[2, 1] = z * y * v + x * s
-    R[2, 2] = c + z * z * v
-    for r in range(3):
-        for k in range(3):
-            out[r, k] = T[r, 0] * R[0, k] + T[r, 1] * R[1, k] + T[r, 2] * R[2, k]
-        out[r, 3] = T[r, 3]
-    out[3, :3] = 0.0
-    out[3, 3] = 1.0
-
-
 @njit(cache=True)
 def vo_forward_pass(
     origins,
@@ -634,7 +610,7 @@ def _forward_pass(
                 jumps += 1
             q[j] = best_angle(want, plo, phi, q_ref[j])
         p[j] = T[:3, 3]
-        _place_joint(T, axes[j], q[j], F[j + 1], sc.R)
+        place_joint_into(T, axes[j], q[j], F[j + 1], sc.R)
         _place_covers(F, j + 1, cover_start, cover_local, cover_world)
     compose(F[n], origins[n], F[n + 1])
     p[n] = F[n + 1, :3, 3]

@@ -85,6 +85,40 @@ def _interval_in_range(
 
 
 @njit(cache=True, inline="always")
+def _point_abt(
+    p: np.ndarray, a: np.ndarray, x: np.ndarray, rho: float, c: np.ndarray, r: float
+) -> tuple[float, float, float]:
+    """``(α, β, t)`` of a link sphere at ``x`` against ``(c, r)`` (the module's formulas)."""
+    w0, w1, w2 = x[0] - p[0], x[1] - p[1], x[2] - p[2]
+    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+    alpha, beta, gamma = _abg(a, d0, d1, d2, w0, w1, w2)
+    rr = rho + r
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    return alpha, beta, 0.5 * (ww + dd - rr * rr) - gamma
+
+
+@njit(cache=True, inline="always")
+def _segment_abt(
+    p: np.ndarray, a: np.ndarray, u: np.ndarray, length: float, rho: float, c: np.ndarray, r: float
+) -> tuple[int, float, float, float]:
+    """``(case, α, β, t)`` of a capsule from the pivot against ``(c, r)``: ``case`` 1 when every
+    direction touches, -1 when none does (then ``α, β, t`` are meaningless), else 0."""
+    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    rr = rho + r
+    if dd <= rr * rr:
+        return 1, 0.0, 0.0, 0.0
+    if np.sqrt(dd) >= length + rr:
+        return -1, 0.0, 0.0, 0.0
+    s = np.sqrt(dd - rr * rr)
+    if s > length:
+        s = (dd + length * length - rr * rr) / (2.0 * length)
+    alpha, beta, gamma = _abg(a, d0, d1, d2, u[0], u[1], u[2])
+    return 0, alpha, beta, s - gamma
+
+
+@njit(cache=True, inline="always")
 def point_interval(
     p: np.ndarray, a: np.ndarray, x: np.ndarray, rho: float, c: np.ndarray, r: float
 ) -> tuple[float, float]:
@@ -98,13 +132,7 @@ def point_interval(
         ``(φ, δ)``: the open interval ``(φ - δ, φ + δ)`` [rad]; ``δ < 0`` when empty, ``δ > π``
         when every angle collides.
     """
-    w0, w1, w2 = x[0] - p[0], x[1] - p[1], x[2] - p[2]
-    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
-    alpha, beta, gamma = _abg(a, d0, d1, d2, w0, w1, w2)
-    rr = rho + r
-    ww = w0 * w0 + w1 * w1 + w2 * w2
-    dd = d0 * d0 + d1 * d1 + d2 * d2
-    t = 0.5 * (ww + dd - rr * rr) - gamma
+    alpha, beta, t = _point_abt(p, a, x, rho, c, r)
     return _interval(alpha, beta, t)
 
 
@@ -122,18 +150,10 @@ def segment_interval(
     Returns:
         ``(φ, δ)`` as :func:`point_interval`.
     """
-    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
-    dd = d0 * d0 + d1 * d1 + d2 * d2
-    rr = rho + r
-    if dd <= rr * rr:
-        return 0.0, FULL
-    if np.sqrt(dd) >= length + rr:
-        return 0.0, EMPTY
-    s = np.sqrt(dd - rr * rr)
-    if s > length:
-        s = (dd + length * length - rr * rr) / (2.0 * length)
-    alpha, beta, gamma = _abg(a, d0, d1, d2, u[0], u[1], u[2])
-    return _interval(alpha, beta, s - gamma)
+    case, alpha, beta, t = _segment_abt(p, a, u, length, rho, c, r)
+    if case != 0:
+        return 0.0, FULL if case > 0 else EMPTY
+    return _interval(alpha, beta, t)
 
 
 @njit(cache=True, inline="always")
@@ -154,13 +174,7 @@ def point_interval_in_range(
     The same ``(φ, δ)`` as :func:`point_interval` whenever it is not reported empty; an interval
     that covers every angle is always reported. See :func:`_interval_in_range`.
     """
-    w0, w1, w2 = x[0] - p[0], x[1] - p[1], x[2] - p[2]
-    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
-    alpha, beta, gamma = _abg(a, d0, d1, d2, w0, w1, w2)
-    rr = rho + r
-    ww = w0 * w0 + w1 * w1 + w2 * w2
-    dd = d0 * d0 + d1 * d1 + d2 * d2
-    t = 0.5 * (ww + dd - rr * rr) - gamma
+    alpha, beta, t = _point_abt(p, a, x, rho, c, r)
     return _interval_in_range(alpha, beta, t, cm, sm, hw)
 
 
@@ -179,18 +193,10 @@ def segment_interval_in_range(
 ) -> tuple[float, float]:
     """:func:`segment_interval`, reported empty when it misses the range (as
     :func:`point_interval_in_range`)."""
-    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
-    dd = d0 * d0 + d1 * d1 + d2 * d2
-    rr = rho + r
-    if dd <= rr * rr:
-        return 0.0, FULL
-    if np.sqrt(dd) >= length + rr:
-        return 0.0, EMPTY
-    s = np.sqrt(dd - rr * rr)
-    if s > length:
-        s = (dd + length * length - rr * rr) / (2.0 * length)
-    alpha, beta, gamma = _abg(a, d0, d1, d2, u[0], u[1], u[2])
-    return _interval_in_range(alpha, beta, s - gamma, cm, sm, hw)
+    case, alpha, beta, t = _segment_abt(p, a, u, length, rho, c, r)
+    if case != 0:
+        return 0.0, FULL if case > 0 else EMPTY
+    return _interval_in_range(alpha, beta, t, cm, sm, hw)
 
 
 @njit(cache=True)

@@ -18,13 +18,12 @@ from numba import njit, prange
 
 
 @njit(cache=True, inline="always")
-def rotation(axis: np.ndarray, theta: float) -> np.ndarray:
-    """Rotation matrix, shape ``(3, 3)``, about unit ``axis`` by ``theta`` [rad] (Rodrigues)."""
+def rotation_into(axis: np.ndarray, theta: float, r: np.ndarray) -> None:
+    """Write the rotation about unit ``axis`` by ``theta`` [rad] into ``r`` ``(3, 3)``."""
     x, y, z = axis[0], axis[1], axis[2]
     c = np.cos(theta)
     s = np.sin(theta)
     v = 1.0 - c
-    r = np.empty((3, 3))
     r[0, 0] = c + x * x * v
     r[0, 1] = x * y * v - z * s
     r[0, 2] = x * z * v + y * s
@@ -34,6 +33,13 @@ def rotation(axis: np.ndarray, theta: float) -> np.ndarray:
     r[2, 0] = z * x * v - y * s
     r[2, 1] = z * y * v + x * s
     r[2, 2] = c + z * z * v
+
+
+@njit(cache=True, inline="always")
+def rotation(axis: np.ndarray, theta: float) -> np.ndarray:
+    """Rotation matrix, shape ``(3, 3)``, about unit ``axis`` by ``theta`` [rad] (Rodrigues)."""
+    r = np.empty((3, 3))
+    rotation_into(axis, theta, r)
     return r
 
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from vofabrik.errors import InvalidInputError, VofabrikError
+from vofabrik.errors import FileFieldError
 
 #: File suffixes :func:`read_points` knows.
 SUFFIXES = (".npy", ".ply", ".pcd", ".xyz", ".txt", ".csv")
@@ -49,15 +49,8 @@ class NonFinite(enum.Enum):
     """Raise :class:`PointFileError`."""
 
 
-class PointFileError(InvalidInputError):
+class PointFileError(FileFieldError):
     """A point cloud that cannot be used; the message names the file (or frame) and the field."""
-
-    def __init__(self, source: str, field: str, value: object, reason: str):
-        VofabrikError.__init__(self, f"{source}: {field}: {reason} (got {value!r})")
-        self.source = source
-        self.field = field
-        self.value = value
-        self.reason = reason
 
 
 def read_points(path: str | Path) -> np.ndarray:

@@ -10,7 +10,12 @@ import numpy as np
 import yaml
 
 from vofabrik import robots
-from vofabrik.errors import InvalidInputError, JointLimitError, UnknownNameError, VofabrikError
+from vofabrik.errors import (
+    FileFieldError,
+    InvalidInputError,
+    JointLimitError,
+    UnknownNameError,
+)
 from vofabrik.goal import Goal
 from vofabrik.robot.model import Robot
 from vofabrik.scene.obstacles import (
@@ -51,15 +56,8 @@ SHAPE_KEYS = {
 }
 
 
-class SceneFileError(InvalidInputError):
+class SceneFileError(FileFieldError):
     """A scene file that cannot be used; the message names the file and the field."""
-
-    def __init__(self, source: str, field: str, value: object, reason: str):
-        VofabrikError.__init__(self, f"{source}: {field}: {reason} (got {value!r})")
-        self.source = source
-        self.field = field
-        self.value = value
-        self.reason = reason
 
 
 class _Reader:
