@@ -127,3 +127,66 @@ def test_repeated_held_steps_are_not_recomputed_and_change_nothing(monkeypatch):
         (s.clearance, s.substeps) for s in slow.steps
     ]
     assert all(s.iterations > 0 for s in slow.steps if s.status is HELD)
+
+
+def _figures(traj) -> list[tuple]:
+    """Every step's figures but its compute time."""
+    keep = ("time", "goal", "status", "iterations", "residual", "clearance")
+    keep += ("joint_displacement", "substeps")
+    return [tuple(getattr(s, k) for k in keep) for s in traj.steps]
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: vofabrik.load_scene("cavity-extended"),
+        lambda: dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None),
+        sphere_on_path,
+    ],
+    ids=["cavity-extended", "cavity-wrapped", "sphere-on-path"],
+)
+def test_the_compiled_usual_step_changes_nothing(make, monkeypatch):
+    """``vofabrik.fast_step`` computes the usual step in one call with the same arithmetic as
+    the planner's Python code: with it and without it, the same trajectory bit for bit, and it
+    does take most steps of a cavity run (else the comparison would prove nothing)."""
+    scene = make()
+    taken = []
+    first_try = planner.fast_step.first_try
+
+    def counted(*args):
+        out = first_try(*args)
+        taken.append(out[0] == planner.fast_step.MOVED)
+        return out
+
+    monkeypatch.setattr(planner.fast_step, "first_try", counted)
+    with_fast = vofabrik.plan(scene, fallback=False)
+    monkeypatch.setattr(planner, "FAST", False)
+    n_calls, n_taken = len(taken), sum(taken)
+    without = vofabrik.plan(scene, fallback=False)
+    assert len(taken) == n_calls  # without FAST the Python code computes every step
+    assert with_fast.positions.tobytes() == without.positions.tobytes()
+    assert _figures(with_fast) == _figures(without)
+    assert [g.status for g in with_fast.goals] == [g.status for g in without.goals]
+    moved = sum(s.status is vofabrik.StepStatus.MOVED for s in with_fast.steps)
+    assert n_taken >= 0.5 * moved
+
+
+def test_a_goal_closer_to_a_sphere_than_the_berth_is_reached_directly():
+    """A goal 7 cm from a sphere's surface, where the tip (radius 4 cm, margin 1 cm) keeps a
+    7.5 cm berth: the berth shrinks to the goal's room near it, so the tip goes there instead
+    of circling it with the candidates that keep the full berth (it took 40 steps and ran out
+    of them on one CPU, before)."""
+    arm = vofabrik.robots.float_arm()
+    goal = np.array([2.7, 0.1, 0.0])
+    spheres = (Sphere([2.625, 0.275, 0.025], 0.1233), Sphere([2.625, 0.325, 0.025], 0.1233))
+    scene = Scene(arm, np.zeros(19), [goal], spheres, max_speed=0.2, max_steps=40)
+    run = planner._Run(scene, planner.RESOLUTION)
+    room = min(np.linalg.norm(goal - s.center) - s.radius for s in spheres) - 0.04 - 0.01
+    assert 0.0 < room < run.berth
+    assert run.goal_berth(goal, 0.0, None) == pytest.approx(room)
+    far = np.array([2.2, -0.3, 0.0])
+    assert run.goal_berth(far, 0.0, None) == run.berth
+    traj = vofabrik.plan(scene)
+    assert traj.goals[0].status is GoalStatus.REACHED
+    assert len(traj.steps) <= 15
+    assert_safe(scene, traj)

@@ -14,15 +14,15 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from vofabrik import bridge as bridge_
 from vofabrik import fallback as fallback_
+from vofabrik import fast_step, motion_check, safety, seed, tip_vo, vo, vo_orient
 from vofabrik import goal as tipgoal
-from vofabrik import motion_check, safety, seed, tip_vo, vo, vo_orient
 from vofabrik import near as near_
 from vofabrik.errors import InvalidInputError
 from vofabrik.geometry import grid
@@ -68,6 +68,9 @@ WARM_RATIO = 0.2
 #: outcome of scenes the planner only just solves (sphere-on-path, the dropping blob of
 #: ``tests/test_sensed.py``) with the ratio; so it is left off.
 WARM_EXTRAPOLATE = False
+#: Whether a step first tries the usual path in one compiled call (:mod:`vofabrik.fast_step`;
+#: the same result, bit for bit, as without it).
+FAST = True
 #: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
 REST = 0.0
 #: Extra clearance the tip's VO keeps, as a fraction of the last link's length [m/m] (the
@@ -240,8 +243,10 @@ class _StepSetup:
 
 
 def _norm(x: np.ndarray) -> float:
-    """``np.linalg.norm`` of a vector (the same value: ``sqrt(x · x)``), without its overhead."""
-    return math.sqrt(x.dot(x))
+    """``|x|`` of a 3-vector as ``sqrt((x0² + x1²) + x2²)``: the arithmetic of
+    :func:`vofabrik.fast_step.norm3` (a BLAS dot product may round otherwise)."""
+    x0, x1, x2 = float(x[0]), float(x[1]), float(x[2])
+    return math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
 @dataclass(frozen=True)
@@ -267,6 +272,8 @@ class _NearSlices:
 
 #: Placeholders for :meth:`_Run.warm_start` before the chain has been straight.
 _EMPTY = np.empty(0)
+_EMPTY3 = np.empty((0, 3))
+_EMPTY_IDX = np.empty(0, dtype=np.int64)
 _ZERO3 = np.zeros(3)
 
 
@@ -295,6 +302,15 @@ class _Run:
         cm = self.arr.cm
         self.berth = BERTH * float(cm.extent[-1] - cm.link_radius[-1])
         self._slices: _NearSlices | None = None
+        self._fast_params = np.array(
+            [
+                self.ts, scene.max_speed, scene.margin, self.berth, self.tip_step, self.tip_gap,
+                cm.tip_radius, self.inflate, self.need, self.res, NEAR, near_.PAD,
+                STEP_TOLERANCE, REST,
+            ],
+            dtype=np.float64,
+        )  # fmt: skip
+        self._fast_iters = np.array([STEP_ITERATIONS, PULL_WINDOW], dtype=np.int64)
         self._near_cache: _NearCache | None = None
         #: the last held step of a static scene: (arrays, q, target bytes, clearance, sub-steps)
         self._held: tuple[_Arrays, bytes, float, int] | None = None
@@ -446,30 +462,48 @@ class _Run:
         return bool(ok), float(d), int(n)
 
     def velocities(
-        self, tip: np.ndarray, goal: np.ndarray, t: float, near: np.ndarray | None = None
+        self,
+        tip: np.ndarray,
+        goal: np.ndarray,
+        t: float,
+        near: np.ndarray | None = None,
+        first: bool = False,
     ) -> np.ndarray:
         """The tip's admissible velocities towards ``goal`` (see :mod:`vofabrik.tip_vo`).
 
         ``near``: the step's spheres within :data:`NEAR` of the arm; they hold every sphere the
         tip can meet in a step when the tip's reach over the step (plus its distance from the
-        arm's capsules) is within :data:`NEAR`, and then only they are tested.
+        arm's capsules) is within :data:`NEAR`, and then only they are tested. ``first``: only
+        the list's first row, when it keeps the berth (:func:`vofabrik.tip_vo.first_velocity`).
+
+        Within a step and a berth of ``goal``, the berth kept is at most the goal's own room
+        (:meth:`goal_berth`).
         """
         gap = goal - tip
         dist = _norm(gap)
         speed = min(self.scene.max_speed, dist / self.ts)
         v_pref = gap / dist * speed if dist > 0 else np.zeros(3)
         a = self.arr
-        inflate = a.cm.tip_radius + self.scene.margin + self.berth
+        berth = self.berth
+        if dist <= self.berth + self.tip_step:
+            berth = self.goal_berth(goal, t, near)
+        inflate = a.cm.tip_radius + self.scene.margin + berth
         cs, vs, rs = a.centers, a.velocities, a.radii
         if near is not None and speed * self.ts + inflate + self.tip_gap <= NEAR:
             sl = self.sliced(near)
             cs, vs, rs = sl.centers, sl.velocities, sl.radii
+        if len(a.moving):
+            cs = cs + t * vs
+        if first:
+            return tip_vo.first_velocity(
+                tip, v_pref, tip_vo.DIRECTIONS, tip_vo.SPEEDS, cs, vs, rs, inflate, self.ts
+            )
         return tip_vo.choose_velocities(
             tip,
             v_pref,
             tip_vo.DIRECTIONS,
             tip_vo.SPEEDS,
-            cs if len(a.moving) == 0 else cs + t * vs,
+            cs,
             vs,
             rs,
             inflate,
@@ -478,6 +512,35 @@ class _Run:
             a.cm.tip_radius + self.scene.margin,
             CANDIDATES_NO_BERTH,
         )
+
+    def goal_berth(self, goal: np.ndarray, t: float, near: np.ndarray | None) -> float:
+        """The berth [m] the tip keeps near ``goal``: :attr:`berth`, but no more than the goal's
+        room, its distance to the nearest sphere's surface less the tip's radius and the margin
+        (at least 0). With the full berth a goal closer than that to a sphere could be reached
+        only by the fall-back candidates that waive it, and the tip would circle it instead.
+
+        ``near``: the step's near spheres; when the tip is within ``berth + tip_step`` of the
+        goal, every sphere with less room than the berth lies within :data:`NEAR` of the arm.
+        """
+        a = self.arr
+        hard = a.cm.tip_radius + self.scene.margin
+        c, r, v = a.centers, a.radii, a.velocities
+        if near is not None and 2.0 * self.berth + self.tip_step + hard <= NEAR:
+            sl = self.sliced(near)
+            c, r, v = sl.centers, sl.radii, sl.velocities
+        if len(a.moving):
+            c = c + t * v
+        return float(fast_step.goal_berth(goal, c, r, hard, self.berth))
+
+    def velocity_tries(
+        self, tip: np.ndarray, goal: np.ndarray, t: float, near: np.ndarray
+    ) -> Iterator[np.ndarray]:
+        """The rows of :meth:`velocities`, in order; the whole list is made only when the first
+        row (found by a scan that stops there) does not do."""
+        head = self.velocities(tip, goal, t, near, first=True)
+        if len(head):
+            yield head[0]
+        yield from self.velocities(tip, goal, t, near)[len(head) :]
 
     def setup(self, q: np.ndarray, t: float, near: np.ndarray) -> _StepSetup:
         """What every IK try of the step from ``q`` at time ``t`` shares."""
@@ -641,8 +704,37 @@ class _Run:
             self._last = (q, out[0])
         return out
 
+    def fast(self, q: np.ndarray, goal: np.ndarray, t: float):
+        """The step as :func:`vofabrik.fast_step.first_try` computes it when it goes the usual
+        way (static scene, the near superset still valid, no warm start, no relief), else
+        None."""
+        cache, a = self._near_cache, self.arr
+        if not FAST or self.relieve or len(a.moving) or self._line is not None:
+            return None
+        have = cache is not None and cache.arr is a
+        if cache is None or not have:
+            cache = _NearCache(a, _EMPTY3, _EMPTY3, _EMPTY_IDX)
+        r, c, cm = self.robot, self.robot.capsules, a.cm
+        out = fast_step.first_try(
+            r.origins, r.axes, r.lower, r.upper, self.rate, c.frame, c.a, c.b, c.radius,
+            cm.item_start, cm.item_kind, cm.item_vec, cm.item_len, cm.item_rho, cm.extent,
+            cm.cover_start, cm.cover_local, cm.cover_r, cm.link_radius, cm.reach,
+            a.centers, a.radii, a.velocities, tip_vo.DIRECTIONS, tip_vo.SPEEDS,
+            self._fast_params, self._fast_iters, q, goal, t,
+            have, cache.ref_a, cache.ref_b, cache.superset,
+            a.grid_geo, a.grid_start, a.grid_items, a.grid_cell, a.static_r_max, a.moving,
+        )  # fmt: skip
+        if out[6]:  # a new superset: kept as step_near would keep it
+            self._near_cache = _NearCache(a, out[7], out[8], out[9])
+        if out[0] != fast_step.MOVED:
+            return None
+        return out[1], StepStatus.MOVED, int(out[2]), float(out[3]), float(out[4]), int(out[5])
+
     def _solve_step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """The work of :meth:`_step`."""
+        out = self.fast(q, goal, t)
+        if out is not None:
+            return out
         near = self.step_near(q, t)
         st = self.setup(q, t, near)
         tip = st.points[-1]
@@ -650,7 +742,7 @@ class _Run:
         iters = 0
         tries = (
             (v, scale, w, k)
-            for v in self.velocities(tip, goal, t, near)
+            for v in self.velocity_tries(tip, goal, t, near)
             for scale in STEP_SCALES
             for w, k in VARIANTS
         )
@@ -800,12 +892,12 @@ class _OrientedRun(_Run):
         near = self.step_near(q, t)
         st = self.setup(q, t, near)
         iters = 0
-        tries = [
+        tries = (
             (v, scale, w, k)
-            for v in self.velocities(tip, goal, t, near)
+            for v in self.velocity_tries(tip, goal, t, near)
             for scale in STEP_SCALES
             for w, k in VARIANTS
-        ]
+        )
         for n_try, (v, scale, w, k) in enumerate(tries):
             target = tip + v * self.ts * scale
             kt = tipgoal.kernel_targets(target, d_t, R_t, self.axis, L)

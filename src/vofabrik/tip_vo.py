@@ -44,6 +44,99 @@ def _segment_hits(p: np.ndarray, disp: np.ndarray, c: np.ndarray, rad: float) ->
 
 
 @njit(cache=True)
+def _ranked(
+    v_pref: np.ndarray, speed: float, directions: np.ndarray, speeds: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The candidate velocities ``(k·s, 3)`` [m/s] about ``v_pref`` (of norm ``speed`` > 0) and
+    their order by distance to it (stable: ties keep the order of the table)."""
+    e1 = v_pref / speed
+    ref = np.array([0.0, 0.0, 1.0]) if abs(e1[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e2 = np.cross(e1, ref)
+    e2 /= np.sqrt(np.sum(e2 * e2))
+    e3 = np.cross(e1, e2)
+    k = directions.shape[0]
+    ns = speeds.shape[0]
+    cand = np.empty((k * ns, 3))
+    cost = np.empty(k * ns)
+    for s in range(ns):
+        f = speed * speeds[s]
+        for i in range(k):
+            d0, d1, d2 = directions[i, 0], directions[i, 1], directions[i, 2]
+            row = s * k + i
+            c = 0.0
+            for r in range(3):
+                x = f * (d0 * e1[r] + d1 * e2[r] + d2 * e3[r])
+                cand[row, r] = x
+                c += (x - v_pref[r]) ** 2
+            cost[row] = c
+    return cand, np.argsort(cost, kind="mergesort")
+
+
+@njit(cache=True)
+def _reachable(
+    tip: np.ndarray,
+    centers: np.ndarray,
+    velocities: np.ndarray,
+    radii: np.ndarray,
+    reach: float,
+    horizon: float,
+) -> tuple[np.ndarray, int]:
+    """Indices ``near[:m]`` of the spheres the tip can meet within the horizon: ``(near, m)``."""
+    near = np.empty(centers.shape[0], dtype=np.int64)
+    m = 0
+    for i in range(centers.shape[0]):
+        vi = velocities[i]
+        lim = reach + radii[i] + np.sqrt(vi[0] ** 2 + vi[1] ** 2 + vi[2] ** 2) * horizon
+        e0, e1_, e2_ = centers[i, 0] - tip[0], centers[i, 1] - tip[1], centers[i, 2] - tip[2]
+        if e0 * e0 + e1_ * e1_ + e2_ * e2_ <= lim * lim:
+            near[m] = i
+            m += 1
+    return near, m
+
+
+@njit(cache=True)
+def first_velocity(
+    tip: np.ndarray,
+    v_pref: np.ndarray,
+    directions: np.ndarray,
+    speeds: np.ndarray,
+    centers: np.ndarray,
+    velocities: np.ndarray,
+    radii: np.ndarray,
+    inflate: float,
+    horizon: float,
+) -> np.ndarray:
+    """The first row of :func:`choose_velocities` when it keeps the berth, ``(1, 3)`` [m/s];
+    no rows when no candidate keeps it (then every row of that list waives it, or there is none).
+
+    The planner tries this candidate first and asks for the whole list only when the arm cannot
+    follow it: the scan stops at the first admissible candidate instead of going on for the
+    fall-backs.
+    """
+    speed = np.sqrt(np.sum(v_pref * v_pref))
+    if speed == 0.0:
+        return np.zeros((0, 3))
+    cand, order = _ranked(v_pref, speed, directions, speeds)
+    near, m = _reachable(tip, centers, velocities, radii, speed * horizon + inflate, horizon)
+    rel = np.empty(3)
+    for idx in order:
+        v = cand[idx]
+        soft = True
+        for jj in range(m):
+            i = near[jj]
+            for r in range(3):
+                rel[r] = (v[r] - velocities[i, r]) * horizon
+            if _segment_hits(tip, rel, centers[i], radii[i] + inflate):
+                soft = False
+                break
+        if soft:
+            out = np.empty((1, 3))
+            out[0] = v
+            return out
+    return np.zeros((0, 3))
+
+
+@njit(cache=True)
 def choose_velocities(
     tip: np.ndarray,
     v_pref: np.ndarray,
@@ -79,38 +172,9 @@ def choose_velocities(
     speed = np.sqrt(np.sum(v_pref * v_pref))
     if speed == 0.0:
         return np.zeros((0, 3))
-    e1 = v_pref / speed
-    ref = np.array([0.0, 0.0, 1.0]) if abs(e1[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e2 = np.cross(e1, ref)
-    e2 /= np.sqrt(np.sum(e2 * e2))
-    e3 = np.cross(e1, e2)
-    k = directions.shape[0]
-    ns = speeds.shape[0]
-    cand = np.empty((k * ns, 3))
-    cost = np.empty(k * ns)
-    for s in range(ns):
-        f = speed * speeds[s]
-        for i in range(k):
-            d0, d1, d2 = directions[i, 0], directions[i, 1], directions[i, 2]
-            row = s * k + i
-            c = 0.0
-            for r in range(3):
-                x = f * (d0 * e1[r] + d1 * e2[r] + d2 * e3[r])
-                cand[row, r] = x
-                c += (x - v_pref[r]) ** 2
-            cost[row] = c
-    order = np.argsort(cost, kind="mergesort")
+    cand, order = _ranked(v_pref, speed, directions, speeds)
     # only spheres the tip can reach within the horizon matter
-    reach = speed * horizon + inflate
-    near = np.empty(centers.shape[0], dtype=np.int64)
-    m = 0
-    for i in range(centers.shape[0]):
-        vi = velocities[i]
-        lim = reach + radii[i] + np.sqrt(vi[0] ** 2 + vi[1] ** 2 + vi[2] ** 2) * horizon
-        e0, e1_, e2_ = centers[i, 0] - tip[0], centers[i, 1] - tip[1], centers[i, 2] - tip[2]
-        if e0 * e0 + e1_ * e1_ + e2_ * e2_ <= lim * lim:
-            near[m] = i
-            m += 1
+    near, m = _reachable(tip, centers, velocities, radii, speed * horizon + inflate, horizon)
     out = np.empty((count, 3))
     extra = np.empty((max(count_hard, 0), 3))
     found = 0

@@ -353,6 +353,10 @@ class _Scratch(NamedTuple):
     by_x: np.ndarray  # (obstacles,) int64: the obstacles ordered by their centre's x
     xs: np.ndarray  # (obstacles,): their x, ascending
     r_max: float  # the largest obstacle radius [m]
+    ys: np.ndarray  # (obstacles,): their y, z and radius in the same order
+    zs: np.ndarray
+    rs: np.ndarray
+    gap: np.ndarray  # (obstacles,)
 
 
 @njit(cache=True)
@@ -362,9 +366,13 @@ def _scratch(
     n_obs = obs_c.shape[0]
     by_x = np.argsort(obs_c[:, 0], kind="mergesort")
     xs = np.empty(n_obs)
+    ys = np.empty(n_obs)
+    zs = np.empty(n_obs)
+    rs = np.empty(n_obs)
     r_max = 0.0
     for k in range(n_obs):
-        xs[k] = obs_c[by_x[k], 0]
+        i = by_x[k]
+        xs[k], ys[k], zs[k], rs[k] = obs_c[i, 0], obs_c[i, 1], obs_c[i, 2], obs_r[i]
         r_max = max(r_max, obs_r[k])
     max_covers = 0
     for f in range(cover_start.shape[0] - 1):
@@ -385,6 +393,10 @@ def _scratch(
         by_x,
         xs,
         r_max,
+        ys,
+        zs,
+        rs,
+        np.empty(n_obs),
     )
 
 
@@ -523,7 +535,17 @@ def _forward_pass(
         half = span + sc.r_max + 1e-9
         k0 = np.searchsorted(sc.xs, T[0, 3] - half)
         k1 = np.searchsorted(sc.xs, T[0, 3] + half, side="right")
+        # the test below for the whole slab first, in one loop without branches (vector
+        # registers); only the spheres it keeps are visited, in the same order
+        gap = sc.gap
+        px, py, pz = T[0, 3], T[1, 3], T[2, 3]
         for kk in range(k0, k1):
+            dx, dy, dz = sc.xs[kk] - px, sc.ys[kk] - py, sc.zs[kk] - pz
+            lim = span + sc.rs[kk]
+            gap[kk] = (dx * dx + dy * dy + dz * dz) - lim * lim
+        for kk in range(k0, k1):
+            if gap[kk] > 0.0:
+                continue
             i = sc.by_x[kk]
             dx = obs_c[i, 0] - T[0, 3]
             dy = obs_c[i, 1] - T[1, 3]
@@ -635,7 +657,30 @@ def backward_pass_deflect(
     swings about ``b[i + 1]`` away from the sphere's centre. The pass owns no guarantee (the
     forward pass does); it only shapes the chain so the forward pass finds clear angles.
     """
+    xyz = np.ascontiguousarray(obs_c.T)
+    _backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, np.empty(len(obs_r)))
+
+
+@njit(cache=True)
+def _backward_pass(
+    p: np.ndarray,
+    target: np.ndarray,
+    lengths: np.ndarray,
+    link_r: np.ndarray,
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    xyz: np.ndarray,
+    inflate: float,
+    b: np.ndarray,
+    gap: np.ndarray,
+) -> None:
+    """:func:`backward_pass_deflect` with the centres also as rows ``xyz`` ``(3, m)`` and scratch
+    ``gap`` ``(m,)``: for each link, one loop over every sphere (without branches, so it runs
+    in vector registers) finds those within its reach; only they are visited, in the same order
+    and with the same arithmetic as a visit of all, so the result is the same bit for bit."""
     n = lengths.shape[0]
+    m = obs_r.shape[0]
+    xs, ys, zs = xyz[0], xyz[1], xyz[2]
     b[n] = target
     for i in range(n - 1, -1, -1):
         h0, h1, h2 = b[i + 1, 0], b[i + 1, 1], b[i + 1, 2]
@@ -650,14 +695,24 @@ def backward_pass_deflect(
             b[i] = p[i]
         if L <= 0.0:
             continue
+        lr = link_r[i]
+        # gap[k] > 0: sphere k is out of the link's reach (the test of the loop below)
+        any_in = False
+        for k in range(m):
+            lim = L + (lr + obs_r[k] + inflate)
+            e0, e1, e2 = xs[k] - h0, ys[k] - h1, zs[k] - h2
+            g = (e0 * e0 + e1 * e1 + e2 * e2) - lim * lim
+            gap[k] = g
+            any_in |= not (g > 0.0)
+        if not any_in:
+            continue
         for _ in range(2):
             moved = False
-            for k in range(obs_c.shape[0]):
-                R = link_r[i] + obs_r[k] + inflate
-                e0, e1, e2 = obs_c[k, 0] - h0, obs_c[k, 1] - h1, obs_c[k, 2] - h2
-                lim = L + R
-                if e0 * e0 + e1 * e1 + e2 * e2 > lim * lim:
+            for k in range(m):
+                if gap[k] > 0.0:
                     continue
+                R = lr + obs_r[k] + inflate
+                e0, e1, e2 = obs_c[k, 0] - h0, obs_c[k, 1] - h1, obs_c[k, 2] - h2
                 s0, s1, s2 = b[i, 0] - h0, b[i, 1] - h1, b[i, 2] - h2
                 t = min(1.0, max(0.0, (e0 * s0 + e1 * s1 + e2 * s2) / (L * L)))
                 o0, o1, o2 = t * s0 - e0, t * s1 - e1, t * s2 - e2  # closest point - centre
@@ -730,11 +785,13 @@ def vo_solve(
     phis = np.empty(cap)
     deltas = np.empty(cap)
     sc = _scratch(obs_c, obs_r, cap, cover_start)
+    xyz = np.ascontiguousarray(obs_c.T)
+    gap = np.empty(obs_r.shape[0])
     it = 0
     since = 0
     while it < max_iter:
         it += 1
-        backward_pass_deflect(p, target, lengths, link_r, obs_c, obs_r, inflate, b)
+        _backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, gap)
         blocked, _ = _forward_pass(
             origins,
             axes,
