@@ -190,11 +190,9 @@ def first_try(
         reuse = True
     if not reuse:
         return none
-    d_end = safety.clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q_new, oc, orr, np.inf)[
-        0
-    ]
-    if d_end < need:
-        return none
+    # _Run.motion first checks the end alone against every near sphere (a cheap rejection);
+    # its verdict is the motion check's own at the end (each capsule's list holds every sphere
+    # that can come within `need` of it there), and passing it adds nothing to the figures
     ok, d, checked = motion_check.motion_clearance(
         origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, t, t + ts,
         oc, orr, ov, res, need, margin,
