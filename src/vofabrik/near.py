@@ -70,10 +70,17 @@ def filter_superset(
         reach[i] = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
     keep = np.empty(sup.shape[0], dtype=np.int64)
     count = 0
+    # a sphere is kept when some capsule passes both tests, whatever the order they are tried
+    # in: each sphere tries first the capsule that kept the one before it (neighbours in the
+    # scene's order are usually near the same capsule), then the others in turn
+    first = 0
     for s in range(sup.shape[0]):
         k = sup[s]
         slack = distance + obs_r[k]
-        for i in range(m):
+        for step in range(m):
+            i = first + step
+            if i >= m:
+                i -= m
             c0 = obs_c[k, 0] - mids[i, 0]
             c1 = obs_c[k, 1] - mids[i, 1]
             c2 = obs_c[k, 2] - mids[i, 2]
@@ -83,5 +90,6 @@ def filter_superset(
             if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= slack:
                 keep[count] = k
                 count += 1
+                first = i
                 break
     return keep[:count], True
