@@ -71,8 +71,31 @@ def load() -> float:
         return float("nan")
 
 
-def meta(command: str, load_start: float) -> dict[str, Any]:
-    """Facts recorded beside every table."""
+def probe_ms() -> float:
+    """The machine's speed now: the best of 20 runs of a fixed compiled loop (200 000 sines)
+    [ms]. On a shared virtual machine the same code runs up to twice as slowly at times (seen
+    here: 2.2 to 3.9 ms within a minute, the load average near 0); the probe beside a table says
+    which state it was measured in."""
+    from numba import njit
+
+    @njit(cache=False)
+    def work(n: int) -> float:
+        s = 0.0
+        for i in range(n):
+            s += np.sin(i * 1e-3)
+        return s
+
+    work(10)
+    best = np.inf
+    for _ in range(20):
+        t0 = time.perf_counter()
+        work(200_000)
+        best = min(best, time.perf_counter() - t0)
+    return round(1e3 * best, 2)
+
+
+def meta(command: str, load_start: float, probe_start: float | None = None) -> dict[str, Any]:
+    """Facts recorded beside every table (``probe_start``: :func:`probe_ms` at the start)."""
     return {
         "date": time.strftime("%Y-%m-%d %H:%M"),
         "command": command,
@@ -80,6 +103,7 @@ def meta(command: str, load_start: float) -> dict[str, Any]:
         "versions": versions(),
         "source": source(),
         "load_average": [load_start, load()],
+        "probe_ms": [probe_start, probe_ms()],
     }
 
 
@@ -113,7 +137,19 @@ def machine_line(m: dict[str, Any]) -> str:
         f"Measured {m['date']} by `{m['command']}` on {m['cpu']}; {v}; 1-minute load average "
         f"{la[0]} at the start, {la[1]} at the end (2 cores shared with other work: read the times "
         f"as ±30 %, the p95 as worse than a quiet machine's); vofabrik as checked out: "
-        f"{m['source']}."
+        f"{m['source']}.{_probe_text(m.get('probe_ms'))}"
+    )
+
+
+def _probe_text(probe: list[float | None] | None) -> str:
+    """The CPU probe's sentence (empty for results recorded before it existed)."""
+    if not probe or probe[-1] is None:
+        return ""
+    start = f"{probe[0]} ms at the start, " if probe[0] is not None else ""
+    return (
+        " CPU probe (`bench_common.probe_ms`, the best of 20 runs of a fixed compiled loop; lower"
+        " is faster; 2.2 ms on this AMD EPYC at its quickest, up to 3.9 ms at other times): "
+        f"{start}{probe[-1]} ms at the end."
     )
 
 

@@ -41,7 +41,17 @@ import vofabrik
 from vofabrik import planner, safety
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_common import IMG, RESULTS, fmt, load, machine_line, meta, stats_ms, write_section
+from bench_common import (
+    IMG,
+    RESULTS,
+    fmt,
+    load,
+    machine_line,
+    meta,
+    probe_ms,
+    stats_ms,
+    write_section,
+)
 
 JOINTS = (8, 19, 50, 100, 200)
 CLOUD = (10, 100, 1000, 10000)
@@ -322,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
     joints = JOINTS[:2] if smoke else JOINTS
     cloud = CLOUD[:2] if smoke else CLOUD
     snake_steps, cloud_steps, goals = (3, 3, 1) if smoke else (40, 60, 4)
-    load_start = load()
+    load_start, probe_start = load(), probe_ms()
     before = numba.get_num_threads()
     numba.set_num_threads(1)
     vofabrik.plan(snake_scene(8, 2))  # warm-up: numba cache
@@ -350,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
 
     command = "python3 benchmarks/scaling.py" + (" --smoke" if smoke else "")
     out = {
-        "meta": meta(command, load_start),
+        "meta": meta(command, load_start, probe_start),
         "settings": {
             "repeats": repeats,
             "snake_steps": snake_steps,

@@ -43,7 +43,7 @@ from vofabrik.scene.builtin import BACK_X, HALF, OPENING, WALL_T, WALL_X
 from vofabrik.scene.sensed import Sensor
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_common import RESULTS, ROOT, load, machine_line, meta, stats_ms, write_section
+from bench_common import RESULTS, ROOT, load, machine_line, meta, probe_ms, stats_ms, write_section
 
 RATE = 5.0
 VOXEL = 0.05
@@ -236,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.placements:
         print(placements())
         return 0
-    la = load()
+    la, probe_start = load(), probe_ms()
     numba.set_num_threads(1)
     scene = vofabrik.load_scene("cavity-extended")
     if args.smoke:
@@ -274,7 +274,9 @@ def main(argv: list[str] | None = None) -> int:
             }
         )
     data = {
-        "meta": meta("python3 benchmarks/sensed.py" + (" --smoke" if args.smoke else ""), la),
+        "meta": meta(
+            "python3 benchmarks/sensed.py" + (" --smoke" if args.smoke else ""), la, probe_start
+        ),
         "voxel": VOXEL,
         "rate_hz": RATE,
         "repeats": repeats,

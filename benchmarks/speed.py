@@ -39,6 +39,7 @@ from bench_common import (
     load,
     machine_line,
     meta,
+    probe_ms,
     stats_ms,
     write_section,
 )
@@ -291,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     smoke = args.smoke
     repeats = args.repeats or (1 if smoke else 3)
-    load_start = load()
+    load_start, probe_start = load(), probe_ms()
     before = numba.get_num_threads()
     numba.set_num_threads(1)
     plans = []
@@ -306,7 +307,12 @@ def main(argv: list[str] | None = None) -> int:
     for r in batch["rows"]:
         print(f"batch: {r}", flush=True)
     command = "python3 benchmarks/speed.py" + (" --smoke" if smoke else "")
-    out = {"meta": meta(command, load_start), "plans": plans, "cold": cold, "batch": batch}
+    out = {
+        "meta": meta(command, load_start, probe_start),
+        "plans": plans,
+        "cold": cold,
+        "batch": batch,
+    }
     text = json.dumps(out, indent=1)
     block = markdown(out)
     if smoke:

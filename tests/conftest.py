@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+# the parsed-URDF cache of this test session (and of the processes it starts) lives in a
+# folder of its own, not in the user's cache (the fuzz tests parse thousands of URDFs)
+os.environ.setdefault("VOFABRIK_CACHE_DIR", tempfile.mkdtemp(prefix="vofabrik-test-cache-"))
 
 import vofabrik
 

@@ -96,6 +96,10 @@ class Robot:
     ) -> Robot:
         """Load the chain from ``base_link`` to ``tip_link`` of a URDF file.
 
+        The chain is kept in a cache keyed by the file's text (:mod:`vofabrik.robot.urdf_cache`;
+        ``VOFABRIK_CACHE_DIR=off`` turns it off), so a later process reads it back without
+        importing the URDF parser.
+
         Args:
             path: URDF file.
             base_link: Root of the chain; default the URDF's root link.
@@ -105,7 +109,7 @@ class Robot:
             UrdfError: The file is malformed, a link is missing, the links form no tree, or the
                 chain holds a joint type other than revolute, continuous or fixed.
         """
-        from vofabrik.robot.urdf import parse_chain
+        from vofabrik.robot.urdf_cache import parse_chain
 
         return cls(**parse_chain(Path(path), base_link=base_link, tip_link=tip_link))
 
@@ -114,7 +118,7 @@ class Robot:
         cls, text: str, base_link: str | None = None, tip_link: str | None = None
     ) -> Robot:
         """Like :meth:`from_urdf`, from the URDF's XML text."""
-        from vofabrik.robot.urdf import parse_chain
+        from vofabrik.robot.urdf_cache import parse_chain
 
         return cls(**parse_chain(text, base_link=base_link, tip_link=tip_link))
 
