@@ -91,13 +91,13 @@ def first_try(
 ):
     """The step from ``q`` at time ``t`` towards ``goal`` along the usual path.
 
-    ``params``: the planner's scalars, ``(time step, max speed, margin, berth, tip step, tip
-    gap, tip radius, IK inflation, need, resolution, NEAR, near pad, step tolerance, rest)``
-    [s, m/s, m, ...]; ``iter_params``: ``(IK iterations, pull window)``. ``ref_a, ref_b,
-    superset``: the near cache (:class:`vofabrik.planner._NearCache`), if ``have_cache``; when
-    it is absent or stale a new one is made from the grid (``grid_*``, ``static_r_max``,
-    ``moving``: :class:`vofabrik.planner._Arrays`), as :meth:`vofabrik.planner._Run.step_near`
-    makes it.
+    ``params``: the planner's scalars, ``(time step, max speed, margin, berth, tip step, tip gap,
+    tip radius, IK inflation, need, resolution, NEAR, near pad, step tolerance, rest, the first
+    variant's tip weight, the first step fraction)`` [s, m/s, m, ...]; ``iter_params``: ``(IK
+    iterations, pull window)``. ``ref_a, ref_b, superset``: the near cache
+    (:class:`vofabrik.planner._NearCache`), if ``have_cache``; when it is absent or stale a new one
+    is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
+    :class:`vofabrik.planner._Arrays`), as :meth:`vofabrik.planner._Run.step_near` makes it.
 
     Returns:
         ``(outcome, q_new, iterations, residual, clearance, checked, new cache?, ref_a, ref_b,
@@ -110,7 +110,7 @@ def first_try(
     tip_r, inflate_ik, need, res, near_d, pad = (
         params[6], params[7], params[8], params[9], params[10], params[11],
     )  # fmt: skip
-    tol, rest = params[12], params[13]
+    tol, rest, tip_weight, scale = params[12], params[13], params[14], params[15]
     valid = False
     if have_cache:
         near, valid = filter_superset(
@@ -160,9 +160,9 @@ def first_try(
     if first.shape[0] == 0:
         return none
     v = first[0].copy()
-    target = tip + v * ts * 1.0
+    target = tip + v * ts * scale
     q_new, it, _, found = vo.vo_solve(
-        origins, axes, lo, hi, q, q, target, tol, iter_params[0], iter_params[1], 0.0, rest,
+        origins, axes, lo, hi, q, q, target, tol, iter_params[0], iter_params[1], tip_weight, rest,
         item_start, item_kind, item_vec, item_len, item_rho, extent, oc, orr,
         cover_start, cover_local, cover_r, inflate_ik, link_r,
     )  # fmt: skip
@@ -170,7 +170,7 @@ def first_try(
         return none
     new_tip = points(origins, axes, q_new)[n].copy()
     resid = norm3(new_tip - target)
-    step_len = norm3(v) * ts * 1.0
+    step_len = norm3(v) * ts * scale
     if norm3(new_tip - tip) > tip_step:
         return none
     progress = dist - norm3(goal - new_tip)

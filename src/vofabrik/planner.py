@@ -306,7 +306,7 @@ class _Run:
             [
                 self.ts, scene.max_speed, scene.margin, self.berth, self.tip_step, self.tip_gap,
                 cm.tip_radius, self.inflate, self.need, self.res, NEAR, near_.PAD,
-                STEP_TOLERANCE, REST,
+                STEP_TOLERANCE, REST, VARIANTS[0][0], STEP_SCALES[0],
             ],
             dtype=np.float64,
         )  # fmt: skip
@@ -711,6 +711,8 @@ class _Run:
         cache, a = self._near_cache, self.arr
         if not FAST or self.relieve or len(a.moving) or self._line is not None:
             return None
+        if (WARM_EXTRAPOLATE and self._prior is not None) or VARIANTS[0][1] != 0.0:
+            return None  # the IK would start from the warm start's guess or a relaxed seed
         have = cache is not None and cache.arr is a
         if cache is None or not have:
             cache = _NearCache(a, _EMPTY3, _EMPTY3, _EMPTY_IDX)
