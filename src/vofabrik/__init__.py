@@ -2,7 +2,11 @@
 
 from typing import Any
 
-from vofabrik import robots
+# first: clears numba's caches if a source changed (vofabrik.numba_cache), before any kernel runs
+from vofabrik import (
+    numba_cache,  # noqa: F401  (imported for that effect)
+    robots,
+)
 from vofabrik.batch import BatchResult, solve_ik_batch
 from vofabrik.errors import (
     InvalidInputError,

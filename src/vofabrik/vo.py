@@ -21,6 +21,7 @@ from numba import njit
 from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_chain, place_joint_into
 from vofabrik.geometry.intervals import (
     free_piece_into,
+    interval_in_range,
     point_interval_in_range,
     segment_interval_in_range,
 )
@@ -156,6 +157,7 @@ def _lookahead_intervals_rng(
     rng: np.ndarray,
     la: np.ndarray,
     sub: np.ndarray,
+    sub_d: np.ndarray,
 ) -> int:
     """Add the intervals of the grandchild link (frame ``g``), held at its current angle.
 
@@ -168,7 +170,11 @@ def _lookahead_intervals_rng(
     than the two radii from that circle yields no interval and is skipped. ``rng``: as in
     :func:`_joint_intervals_rng`. ``la`` ``(covers of a frame, 5)`` and ``sub``
     ``(obstacles,)`` are scratch space: the covers at angle 0 with their coordinates, and the
-    candidates near the box those coordinates span (the others fail every cover's test).
+    candidates near the box those coordinates span (the others fail every cover's test);
+    ``sub_d`` ``(obstacles, 5)``: those candidates' offsets from the pivot, axial offsets and
+    squared distances, shared by every cover (the intervals are
+    :func:`vofabrik.geometry.intervals.point_interval_in_range`'s, its arithmetic split between
+    the candidate's terms and the cover's).
     """
     cm, sm, hw = rng[0], rng[1], rng[2]
     p = buf[4]
@@ -207,13 +213,25 @@ def _lookahead_intervals_rng(
         dr = max(0.0, r_lo - cand_rad[ck], cand_rad[ck] - r_hi)
         if dh * dh + dr * dr <= lim * lim:
             sub[n_sub] = ck
+            # the candidate's terms of point_interval_in_range that no cover changes
+            c = obs_c[cand[ck]]
+            d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+            row = sub_d[n_sub]
+            row[0], row[1], row[2] = d0, d1, d2
+            row[3] = a[0] * d0 + a[1] * d1 + a[2] * d2
+            row[4] = d0 * d0 + d1 * d1 + d2 * d2
             n_sub += 1
     for i in range(g0, cover_start[g + 1]):
         row = la[i - g0]
-        for r in range(3):
-            x[r] = row[r]
         hx, rx = row[3], row[4]
         rho = cover_r[i] + inflate
+        # the cover's terms (the same arithmetic as vofabrik.geometry.intervals._point_abt)
+        w0, w1, w2 = row[0] - p[0], row[1] - p[1], row[2] - p[2]
+        aw = a[0] * w0 + a[1] * w1 + a[2] * w2
+        cx = a[1] * w2 - a[2] * w1
+        cy = a[2] * w0 - a[0] * w2
+        cz = a[0] * w1 - a[1] * w0
+        ww = w0 * w0 + w1 * w1 + w2 * w2
         for s in range(n_sub):
             ck = sub[s]
             k = cand[ck]
@@ -222,8 +240,14 @@ def _lookahead_intervals_rng(
             dr = cand_rad[ck] - rx
             if dh * dh + dr * dr > lim * lim:
                 continue
-            c = obs_c[k]
-            ph, dl = point_interval_in_range(p, a, x, rho, c, obs_r[k], cm, sm, hw)
+            dv = sub_d[s]
+            d0, d1, d2 = dv[0], dv[1], dv[2]
+            gamma = dv[3] * aw
+            alpha = d0 * w0 + d1 * w1 + d2 * w2 - gamma
+            beta = d0 * cx + d1 * cy + d2 * cz
+            rr = rho + obs_r[k]
+            t = 0.5 * (ww + dv[4] - rr * rr) - gamma
+            ph, dl = interval_in_range(alpha, beta, t, cm, sm, hw)
             if dl >= 0.0:
                 phis[m] = ph
                 deltas[m] = dl
@@ -332,6 +356,7 @@ def _lookahead_intervals(
         _ANY_RANGE,
         np.empty((cover_start[g + 1] - cover_start[g], 5)),
         np.empty(n_cand, dtype=np.int64),
+        np.empty((n_cand, 5)),
     )
 
 
@@ -357,6 +382,7 @@ class _Scratch(NamedTuple):
     zs: np.ndarray
     rs: np.ndarray
     gap: np.ndarray  # (obstacles,)
+    sub_d: np.ndarray  # (obstacles, 5)
 
 
 @njit(cache=True)
@@ -397,6 +423,7 @@ def _scratch(
         zs,
         rs,
         np.empty(n_obs),
+        np.empty((n_obs, 5)),
     )
 
 
@@ -615,6 +642,7 @@ def _forward_pass(
                 rng,
                 sc.la,
                 sc.sub,
+                sc.sub_d,
             )
             if more > count:
                 plo, phi, ok = free_piece_into(

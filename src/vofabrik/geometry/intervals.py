@@ -63,7 +63,7 @@ def _interval(alpha: float, beta: float, t: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
-def _interval_in_range(
+def interval_in_range(
     alpha: float, beta: float, t: float, cm: float, sm: float, hw: float
 ) -> tuple[float, float]:
     """:func:`_interval`, or empty when it misses ``[m - hw, m + hw]`` (``cm, sm = cos, sin m``).
@@ -172,10 +172,10 @@ def point_interval_in_range(
 
     ``cm, sm``: ``cos m, sin m`` of the range's middle ``m`` [rad]; ``hw`` its half-width [rad].
     The same ``(φ, δ)`` as :func:`point_interval` whenever it is not reported empty; an interval
-    that covers every angle is always reported. See :func:`_interval_in_range`.
+    that covers every angle is always reported. See :func:`interval_in_range`.
     """
     alpha, beta, t = _point_abt(p, a, x, rho, c, r)
-    return _interval_in_range(alpha, beta, t, cm, sm, hw)
+    return interval_in_range(alpha, beta, t, cm, sm, hw)
 
 
 @njit(cache=True, inline="always")
@@ -196,7 +196,7 @@ def segment_interval_in_range(
     case, alpha, beta, t = _segment_abt(p, a, u, length, rho, c, r)
     if case != 0:
         return 0.0, FULL if case > 0 else EMPTY
-    return _interval_in_range(alpha, beta, t, cm, sm, hw)
+    return interval_in_range(alpha, beta, t, cm, sm, hw)
 
 
 @njit(cache=True)
