@@ -177,17 +177,9 @@ def first_try(
     if progress < 0.1 * step_len and resid > 0.5 * step_len:
         return none
     # the motion check against the near spheres (static), as _Run.motion decides it
-    bound = safety.motion_bound(q, q_new, reach)
-    reuse = 2.0 * bound + need + res <= near_d
-    if bound + need + 1e-9 > near_d:
-        travel = motion_check.capsule_travel(
-            origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new
-        )
-        bound = 0.0
-        for k in range(travel.shape[0]):
-            bound = max(bound, travel[k])
-    if bound + need + 1e-9 <= near_d:
-        reuse = True
+    reuse = motion_check.motion_reach(
+        origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, reach, need, res, near_d, True
+    )[1]
     if not reuse:
         return none
     # _Run.motion first checks the end alone against every near sphere (a cheap rejection);

@@ -16,7 +16,7 @@ from numba import njit
 
 from vofabrik.geometry.distance import point_segment, segment_segment
 from vofabrik.robot.kinematics import frames, transform_points
-from vofabrik.safety import _bounding, _capsule_lists, _pair_lower_bound
+from vofabrik.safety import _bounding, _capsule_lists, _pair_lower_bound, motion_bound
 
 
 @njit(cache=True)
@@ -455,6 +455,31 @@ def capsule_travel(origins, axes, cap_frame, cap_a, cap_b, cap_r, q0, q1):
     for i in range(cap_r.shape[0]):
         out[i] = min(tab[i, 0], rel0[i, 0] + 0.5 * acc[i, 0])
     return out
+
+
+@njit(cache=True)
+def motion_reach(
+    origins, axes, cap_frame, cap_a, cap_b, cap_r, q0, q1, reach, need, resolution, near, static
+):
+    """How far the check of ``q0 → q1`` reaches from the arm at ``q0``: ``(bound, fits)``.
+
+    ``bound`` [m]: the whole-arm bound :func:`vofabrik.safety.motion_bound` (``reach``: per
+    joint, the chain's length beyond it); for static spheres, where that bound leaves the
+    ``near`` distance [m], the capsules' own travel (:func:`capsule_travel`) instead. ``fits``:
+    whether every sphere the check needs lies within ``near`` of the arm at ``q0``
+    (``2 bound + need + resolution``, or for static spheres ``bound + need``), so a list of the
+    spheres within ``near`` serves the end check and the motion check as a new query would.
+    """
+    bound = motion_bound(q0, q1, reach)
+    fits = 2.0 * bound + need + resolution <= near
+    if static and bound + need + 1e-9 > near:
+        travel = capsule_travel(origins, axes, cap_frame, cap_a, cap_b, cap_r, q0, q1)
+        bound = 0.0
+        for k in range(travel.shape[0]):
+            bound = max(bound, travel[k])
+    if static and bound + need + 1e-9 <= near:
+        fits = True
+    return bound, fits
 
 
 @njit(cache=True)

@@ -404,21 +404,18 @@ class _Run:
         """
         r, c, a = self.robot, self.robot.capsules, self.arr
         t1 = t0 + self.ts
-        bound = safety.motion_bound(q0, q1, a.cm.reach)
         static = len(a.moving) == 0
-        reuse = near is not None and 2.0 * bound + self.need + self.res <= NEAR
-        if static and bound + self.need + 1e-9 > NEAR:
-            # the whole-arm bound is loose where base joints turn (the straight retraction):
-            # the capsules' own travel, as the motion check computes it, is the bound to use
-            travel = motion_check.capsule_travel(
-                r.origins, r.axes, c.frame, c.a, c.b, c.radius, q0, q1
-            )
-            bound = float(travel.max(initial=0.0))
-        if near is not None and static and bound + self.need + 1e-9 <= NEAR:
-            # static spheres: every sphere within `need` of a capsule at q1, or within its travel
-            # plus `need` at q0, lies within NEAR of the arm at q0; the end check's verdict and
-            # the motion check's per-capsule lists (hence every figure) come out the same
-            reuse = True
+        # static spheres: every sphere within `need` of a capsule at q1, or within its travel
+        # plus `need` at q0, lies within `bound + need` of the arm at q0 (the capsules' own
+        # travel where the whole-arm bound is loose, as where base joints turn); when that fits
+        # in NEAR the end check's verdict and the motion check's per-capsule lists (hence every
+        # figure) come out the same from the step's near spheres
+        bound, fits = motion_check.motion_reach(
+            r.origins, r.axes, c.frame, c.a, c.b, c.radius, q0, q1, a.cm.reach, self.need,
+            self.res, NEAR, static,
+        )  # fmt: skip
+        bound = float(bound)
+        reuse = near is not None and bool(fits)
         sl = self.sliced(near) if reuse else None  # type: ignore[arg-type]
         # the end configuration first: one query that rejects most failing moves cheaply
         if sl is not None:

@@ -378,10 +378,6 @@ class _Scratch(NamedTuple):
     by_x: np.ndarray  # (obstacles,) int64: the obstacles ordered by their centre's x
     xs: np.ndarray  # (obstacles,): their x, ascending
     r_max: float  # the largest obstacle radius [m]
-    ys: np.ndarray  # (obstacles,): their y, z and radius in the same order
-    zs: np.ndarray
-    rs: np.ndarray
-    gap: np.ndarray  # (obstacles,)
     sub_d: np.ndarray  # (obstacles, 5)
 
 
@@ -392,13 +388,9 @@ def _scratch(
     n_obs = obs_c.shape[0]
     by_x = np.argsort(obs_c[:, 0], kind="mergesort")
     xs = np.empty(n_obs)
-    ys = np.empty(n_obs)
-    zs = np.empty(n_obs)
-    rs = np.empty(n_obs)
     r_max = 0.0
     for k in range(n_obs):
-        i = by_x[k]
-        xs[k], ys[k], zs[k], rs[k] = obs_c[i, 0], obs_c[i, 1], obs_c[i, 2], obs_r[i]
+        xs[k] = obs_c[by_x[k], 0]
         r_max = max(r_max, obs_r[k])
     max_covers = 0
     for f in range(cover_start.shape[0] - 1):
@@ -419,10 +411,6 @@ def _scratch(
         by_x,
         xs,
         r_max,
-        ys,
-        zs,
-        rs,
-        np.empty(n_obs),
         np.empty((n_obs, 5)),
     )
 
@@ -562,17 +550,7 @@ def _forward_pass(
         half = span + sc.r_max + 1e-9
         k0 = np.searchsorted(sc.xs, T[0, 3] - half)
         k1 = np.searchsorted(sc.xs, T[0, 3] + half, side="right")
-        # the test below for the whole slab first, in one loop without branches (vector
-        # registers); only the spheres it keeps are visited, in the same order
-        gap = sc.gap
-        px, py, pz = T[0, 3], T[1, 3], T[2, 3]
         for kk in range(k0, k1):
-            dx, dy, dz = sc.xs[kk] - px, sc.ys[kk] - py, sc.zs[kk] - pz
-            lim = span + sc.rs[kk]
-            gap[kk] = (dx * dx + dy * dy + dz * dz) - lim * lim
-        for kk in range(k0, k1):
-            if gap[kk] > 0.0:
-                continue
             i = sc.by_x[kk]
             dx = obs_c[i, 0] - T[0, 3]
             dy = obs_c[i, 1] - T[1, 3]
