@@ -137,25 +137,28 @@ def _figures(traj) -> list[tuple]:
 
 
 @pytest.mark.parametrize(
-    "make",
+    ("make", "warm_steps"),
     [
-        lambda: vofabrik.load_scene("cavity-extended"),
-        lambda: dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None),
-        sphere_on_path,
+        (lambda: vofabrik.load_scene("cavity-extended"), 10),
+        (lambda: dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None), 0),
+        (sphere_on_path, 0),
     ],
     ids=["cavity-extended", "cavity-wrapped", "sphere-on-path"],
 )
-def test_the_compiled_usual_step_changes_nothing(make, monkeypatch):
+def test_the_compiled_usual_step_changes_nothing(make, warm_steps, monkeypatch):
     """``vofabrik.fast_step`` computes the usual step in one call with the same arithmetic as
     the planner's Python code: with it and without it, the same trajectory bit for bit, and it
-    does take most steps of a cavity run (else the comparison would prove nothing)."""
+    does take most steps of a cavity run (else the comparison would prove nothing), among them,
+    in the extended start's retraction, steps whose IK starts from the warm start."""
     scene = make()
     taken = []
+    warm = []
     first_try = planner.fast_step.first_try
 
     def counted(*args):
         out = first_try(*args)
         taken.append(out[0] == planner.fast_step.MOVED)
+        warm.append(taken[-1] and args[-6])
         return out
 
     monkeypatch.setattr(planner.fast_step, "first_try", counted)
@@ -169,6 +172,7 @@ def test_the_compiled_usual_step_changes_nothing(make, monkeypatch):
     assert [g.status for g in with_fast.goals] == [g.status for g in without.goals]
     moved = sum(s.status is vofabrik.StepStatus.MOVED for s in with_fast.steps)
     assert n_taken >= 0.5 * moved
+    assert sum(warm) >= warm_steps
 
 
 def test_a_goal_closer_to_a_sphere_than_the_berth_is_reached_directly():

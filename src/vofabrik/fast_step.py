@@ -3,7 +3,8 @@
 Most steps of a run in a static scene go the same way: the near spheres come from the superset kept
 across steps (:mod:`vofabrik.near`, made anew when stale), the chain is not straight, the tip's
 first admissible velocity (:func:`vofabrik.tip_vo.first_velocity`) is taken at full length, the
-first IK variant (no tip weight, no relaxation, started from the step's start) finds a
+first IK variant (no tip weight, no relaxation, started from the step's start or, while the chain
+retracts along the line it was straight on, from the warm start's scaled bend) finds a
 configuration, and its motion passes the check against those near spheres. :func:`first_try` does
 exactly that, with the same kernels on the same arrays and the same scalar arithmetic as the
 planner's Python code (:meth:`vofabrik.planner._Run._solve_step`), so its result is that code's
@@ -20,7 +21,7 @@ from numba import njit
 from vofabrik import motion_check, safety, tip_vo, vo
 from vofabrik.near import capsule_segments, filter_superset
 from vofabrik.robot.kinematics import points
-from vofabrik.seed import _straight_line
+from vofabrik.seed import _straight_line, on_line, warm_guess
 
 #: :func:`first_try`'s outcomes: the step moved; the step left the usual path.
 MOVED = 0
@@ -88,6 +89,12 @@ def first_try(
     grid_cell,
     static_r_max,
     moving,
+    warm,
+    q_prev,
+    q_line,
+    line_base,
+    line_u,
+    line_length,
 ):
     """The step from ``q`` at time ``t`` towards ``goal`` along the usual path.
 
@@ -98,11 +105,15 @@ def first_try(
     (:class:`vofabrik.planner._NearCache`), if ``have_cache``; when it is absent or stale a new one
     is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
     :class:`vofabrik.planner._Arrays`), as :meth:`vofabrik.planner._Run.step_near` makes it.
+    ``warm``: the IK starts from the warm start of a chain retracting along the line it was
+    straight on (:meth:`vofabrik.planner._Run.warm_start` without extrapolation: ``q_prev`` the
+    last step's start, ``q_line`` and ``line_*`` the line), else from ``q``.
 
     Returns:
         ``(outcome, q_new, iterations, residual, clearance, checked, new cache?, ref_a, ref_b,
-        superset)``: with :data:`MOVED` the step's result (status moved); otherwise only the
-        outcome counts; the cache to keep whenever a new one was made.
+        superset, off the line?)``: with :data:`MOVED` the step's result (status moved) and,
+        if ``warm``, whether the tip has left the line (the warm start then forgets it);
+        otherwise only the outcome counts; the cache to keep whenever a new one was made.
     """
     ts, max_speed, margin, berth, tip_step, tip_gap = (
         params[0], params[1], params[2], params[3], params[4], params[5],
@@ -111,6 +122,7 @@ def first_try(
         params[6], params[7], params[8], params[9], params[10], params[11],
     )  # fmt: skip
     tol, rest, tip_weight, scale = params[12], params[13], params[14], params[15]
+    warm_ratio = params[16]
     valid = False
     if have_cache:
         near, valid = filter_superset(
@@ -129,7 +141,7 @@ def first_try(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, near_d,
             ref_a, ref_b, superset, pad,
         )[0]  # fmt: skip
-    none = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset)
+    none = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, False)
     oc, orr, ov = safety.gather_spheres(near, centers, radii, velocities)
     lo = np.maximum(lower, q - rate)
     hi = np.minimum(upper, q + rate)
@@ -161,9 +173,17 @@ def first_try(
         return none
     v = first[0].copy()
     target = tip + v * ts * scale
+    q_init, off_line = q, False
+    if warm:  # as _Run.warm_start: a tip off the line ends the retraction's warm start
+        off_line = not on_line(line_base, line_u, line_length, tip)
+        if not off_line:
+            q_init = warm_guess(
+                origins, axes, q_prev, q, lo, hi, tip, target, warm_ratio, False,
+                q_line, line_base, line_u, line_length,
+            )  # fmt: skip
     q_new, it, _, found = vo.vo_solve(
-        origins, axes, lo, hi, q, q, target, tol, iter_params[0], iter_params[1], tip_weight, rest,
-        item_start, item_kind, item_vec, item_len, item_rho, extent, oc, orr,
+        origins, axes, lo, hi, q, q_init, target, tol, iter_params[0], iter_params[1],
+        tip_weight, rest, item_start, item_kind, item_vec, item_len, item_rho, extent, oc, orr,
         cover_start, cover_local, cover_r, inflate_ik, link_r,
     )  # fmt: skip
     if not found:
@@ -191,4 +211,4 @@ def first_try(
     )  # fmt: skip
     if not ok:
         return none
-    return (MOVED, q_new, it, resid, d, checked, made, ref_a, ref_b, superset)
+    return (MOVED, q_new, it, resid, d, checked, made, ref_a, ref_b, superset, off_line)

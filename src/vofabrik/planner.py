@@ -306,7 +306,7 @@ class _Run:
             [
                 self.ts, scene.max_speed, scene.margin, self.berth, self.tip_step, self.tip_gap,
                 cm.tip_radius, self.inflate, self.need, self.res, NEAR, near_.PAD,
-                STEP_TOLERANCE, REST, VARIANTS[0][0], STEP_SCALES[0],
+                STEP_TOLERANCE, REST, VARIANTS[0][0], STEP_SCALES[0], WARM_RATIO,
             ],
             dtype=np.float64,
         )  # fmt: skip
@@ -703,13 +703,14 @@ class _Run:
 
     def fast(self, q: np.ndarray, goal: np.ndarray, t: float):
         """The step as :func:`vofabrik.fast_step.first_try` computes it when it goes the usual
-        way (static scene, the near superset still valid, no warm start, no relief), else
-        None."""
+        way (static scene, no relief, no extrapolating warm start), else None."""
         cache, a = self._near_cache, self.arr
-        if not FAST or self.relieve or len(a.moving) or self._line is not None:
+        if not FAST or self.relieve or len(a.moving) or VARIANTS[0][1] != 0.0:
             return None
-        if (WARM_EXTRAPOLATE and self._prior is not None) or VARIANTS[0][1] != 0.0:
-            return None  # the IK would start from the warm start's guess or a relaxed seed
+        if WARM_EXTRAPOLATE and self._prior is not None:
+            return None  # the IK would start from the extrapolating warm start's guess
+        line, warm = self._line, self._prior is not None and self._line is not None
+        q_line, (base, u, length) = (_EMPTY, (_ZERO3, _ZERO3, 0.0)) if line is None else line
         have = cache is not None and cache.arr is a
         if cache is None or not have:
             cache = _NearCache(a, _EMPTY3, _EMPTY3, _EMPTY_IDX)
@@ -722,11 +723,14 @@ class _Run:
             self._fast_params, self._fast_iters, q, goal, t,
             have, cache.ref_a, cache.ref_b, cache.superset,
             a.grid_geo, a.grid_start, a.grid_items, a.grid_cell, a.static_r_max, a.moving,
+            warm, _EMPTY if self._prior is None else self._prior, q_line, base, u, length,
         )  # fmt: skip
         if out[6]:  # a new superset: kept as step_near would keep it
             self._near_cache = _NearCache(a, out[7], out[8], out[9])
         if out[0] != fast_step.MOVED:
             return None
+        if out[10]:  # the tip has left the line: as warm_start, forget it
+            self._line = None
         return out[1], StepStatus.MOVED, int(out[2]), float(out[3]), float(out[4]), int(out[5])
 
     def _solve_step(self, q: np.ndarray, goal: np.ndarray, t: float):
