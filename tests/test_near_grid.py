@@ -43,6 +43,42 @@ def test_grid_query_equals_brute_force(scene):
         assert np.array_equal(run.near(q, t, d), want)
 
 
+@pytest.mark.parametrize("scene", list(_scenes()), ids=lambda s: s.name)
+def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
+    """The grid query visits the capsules' cells or, when their boxes cover much of the grid,
+    sweeps over every static sphere (``safety.SWEEP_SHARE``): each way, on its own, finds
+    exactly the static spheres the brute-force query finds, at small and large distances (both
+    ways are taken below)."""
+    run = planner._Run(scene, planner.RESOLUTION)
+    arm, c, a = scene.robot, scene.robot.capsules, run.arr
+    static = np.setdiff1d(np.arange(len(a.radii)), a.moving)
+    rng = np.random.default_rng(6)
+    shares = []
+    for _ in range(60):
+        q = rng.uniform(arm.lower, arm.upper)
+        d = float(rng.uniform(0.0, 0.8))
+        want = safety.near_spheres(
+            arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q,
+            a.centers[static], a.radii[static], a.velocities[static], 0.0, 0.0, d,
+        )  # fmt: skip
+        pa, pb, mids, reach, boxes, dims, share = safety.query_boxes(
+            arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q, d,
+            a.grid_geo, a.grid_cell, a.static_r_max,
+        )  # fmt: skip
+        shares.append(share)
+        keep = np.empty(len(a.radii), dtype=np.int64)
+        n = safety.near_sweep(
+            pa, pb, c.radius, mids, reach, a.centers, a.radii, d, a.grid_items, keep
+        )
+        assert np.array_equal(np.sort(keep[:n]), static[want])
+        n = safety.near_cells(
+            pa, pb, c.radius, mids, reach, boxes, dims, a.centers, a.radii, d,
+            a.grid_start, a.grid_items, keep,
+        )  # fmt: skip
+        assert np.array_equal(np.sort(keep[:n]), static[want])
+    assert min(shares) < safety.SWEEP_SHARE <= max(shares)
+
+
 def _walk(arm, rng, n, scale):
     """Configurations along a random walk inside the limits, steps of about ``scale`` [rad]."""
     q = 0.5 * (arm.lower + arm.upper)

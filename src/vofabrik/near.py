@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik.geometry.distance import point_segment
+from vofabrik.geometry.sweep import mark_near
 from vofabrik.robot.kinematics import frames, transform_points
 
 #: Extra distance of the superset query [m]: the arm may move this far before a new query.
@@ -68,13 +69,22 @@ def filter_superset(
         e0, e1, e2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
         # the capsule's bounding sphere (slack 1e-9 m for rounding), as in the grid query
         reach[i] = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
-    keep = np.empty(sup.shape[0], dtype=np.int64)
+    n = sup.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    xs, ys, zs, rs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for s in range(n):
+        k = sup[s]
+        xs[s], ys[s], zs[s], rs[s] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2], obs_r[k]
+    hit = np.zeros(n, dtype=np.bool_)
+    mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit)  # the candidates
     count = 0
     # a sphere is kept when some capsule passes both tests, whatever the order they are tried
     # in: each sphere tries first the capsule that kept the one before it (neighbours in the
     # scene's order are usually near the same capsule), then the others in turn
     first = 0
-    for s in range(sup.shape[0]):
+    for s in range(n):
+        if not hit[s]:
+            continue
         k = sup[s]
         slack = distance + obs_r[k]
         for step in range(m):

@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik.geometry.distance import point_segment, segment_segment
+from vofabrik.geometry.sweep import mark_near
 from vofabrik.robot.kinematics import frames, transform_points
 
 #: Slack on the bounding-sphere lower bound of a capsule pair's distance [m] (covers rounding).
@@ -158,6 +159,15 @@ def near_spheres(
     return keep[:count]
 
 
+#: :func:`near_spheres_grid` sweeps over all the static spheres instead of visiting cells when
+#: the capsules' boxes cover at least this share of the grid's cells on average: each capsule's
+#: visit reads the spheres of its cells and tests them one by one, the sweep tests all of them
+#: in vector registers (:func:`vofabrik.geometry.sweep.mark_near`). Measured on the cavity at
+#: NEAR + PAD (1241 spheres, 20 capsules): the cells cost 130 us a query at a share of 0.19,
+#: the sweep 45-50 us whatever the share; break-even near 0.07.
+SWEEP_SHARE = 0.06
+
+
 @njit(cache=True)
 def near_spheres_grid(
     origins,
@@ -184,51 +194,23 @@ def near_spheres_grid(
 
     ``geo``, ``start``, ``items``, ``cell``: a :func:`vofabrik.geometry.grid.build` grid over the
     static spheres (``items`` holding their indices into ``obs_c``), ``r_max`` their largest
-    radius; ``moving``: indices of the moving spheres, tested one by one.
+    radius; ``moving``: indices of the moving spheres, tested one by one. Each capsule visits the
+    cells of its box grown by the reach (:func:`near_cells`), unless those boxes cover at least
+    :data:`SWEEP_SHARE` of the grid's cells on average: then one sweep tests every static sphere
+    (:func:`near_sweep`). Either way a static sphere is kept when some capsule passes the two
+    tests of :func:`_near_test`, so both give the same spheres.
     """
-    F = frames(origins, axes, q)
-    a = transform_points(F, cap_frame, cap_a)
-    b = transform_points(F, cap_frame, cap_b)
+    a, b, mids, reach, boxes, dims, share = query_boxes(
+        origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, cell, r_max
+    )
+    keep = np.empty(obs_c.shape[0], dtype=np.int64)
+    if share >= SWEEP_SHARE:
+        count = near_sweep(a, b, cap_r, mids, reach, obs_c, obs_r, distance, items, keep)
+    else:
+        count = near_cells(
+            a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep
+        )
     m = cap_r.shape[0]
-    n_obs = obs_c.shape[0]
-    seen = np.zeros(n_obs, dtype=np.bool_)
-    keep = np.empty(n_obs, dtype=np.int64)
-    count = 0
-    dims = np.array([int(geo[3]), int(geo[4]), int(geo[5])])
-    lo_c = np.empty(3, dtype=np.int64)
-    hi_c = np.empty(3, dtype=np.int64)
-    for i in range(m):
-        # the capsule's bounding sphere: a sphere farther from its centre than the half length
-        # plus the reach below fails the exact test (slack 1e-9 m for rounding)
-        m0, m1, m2 = 0.5 * (a[i, 0] + b[i, 0]), 0.5 * (a[i, 1] + b[i, 1]), 0.5 * (a[i, 2] + b[i, 2])
-        e0, e1, e2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
-        reach = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
-        grow = cap_r[i] + distance + r_max + 1e-9
-        for r in range(3):
-            lo = min(a[i, r], b[i, r]) - grow
-            hi = max(a[i, r], b[i, r]) + grow
-            top = float(dims[r] - 1)  # clamp in floating point: no integer overflow
-            lo_c[r] = int(min(top, max(0.0, np.floor((lo - geo[r]) / cell))))
-            hi_c[r] = int(min(top, max(-1.0, np.floor((hi - geo[r]) / cell))))
-        for cx in range(lo_c[0], hi_c[0] + 1):
-            for cy in range(lo_c[1], hi_c[1] + 1):
-                for cz in range(lo_c[2], hi_c[2] + 1):
-                    key = (cx * dims[1] + cy) * dims[2] + cz
-                    for s in range(start[key], start[key + 1]):
-                        k = items[s]
-                        if seen[k]:
-                            continue
-                        c0 = obs_c[k, 0] - m0
-                        c1 = obs_c[k, 1] - m1
-                        c2 = obs_c[k, 2] - m2
-                        lim = reach + obs_r[k]
-                        if c0 * c0 + c1 * c1 + c2 * c2 > lim * lim:
-                            continue
-                        slack = distance + obs_r[k] + 0.0 * duration
-                        if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= slack:
-                            seen[k] = True
-                            keep[count] = k
-                            count += 1
     c = np.empty(3)
     for kk in range(moving.shape[0]):
         k = moving[kk]
@@ -242,6 +224,107 @@ def near_spheres_grid(
                 count += 1
                 break
     return np.sort(keep[:count])
+
+
+@njit(cache=True)
+def query_boxes(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, cell, r_max):
+    """What :func:`near_spheres_grid`'s two ways share: the capsules' axis end points ``a, b``
+    and bounding spheres (``mids`` ``(m, 3)``, ``reach`` ``(m,)``: a sphere farther from a
+    centre than the reach plus its radius fails the exact test; slack 1e-9 m for rounding), the
+    cells of their boxes grown by the reach (``boxes`` ``(m, 6)``: low and high cell per axis,
+    of the grid's ``dims``) and the share of the grid's cells those boxes cover on average."""
+    F = frames(origins, axes, q)
+    a = transform_points(F, cap_frame, cap_a)
+    b = transform_points(F, cap_frame, cap_b)
+    m = cap_r.shape[0]
+    dims = np.array([int(geo[3]), int(geo[4]), int(geo[5])])
+    boxes = np.empty((m, 6), dtype=np.int64)
+    mids = np.empty((m, 3))
+    reach = np.empty(m)
+    visits = 0.0  # the cells of the capsules' boxes, counted once per capsule
+    for i in range(m):
+        for r in range(3):
+            mids[i, r] = 0.5 * (a[i, r] + b[i, r])
+        e0, e1, e2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
+        reach[i] = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
+        grow = cap_r[i] + distance + r_max + 1e-9
+        cells = 1.0
+        for r in range(3):
+            lo = min(a[i, r], b[i, r]) - grow
+            hi = max(a[i, r], b[i, r]) + grow
+            top = float(dims[r] - 1)  # clamp in floating point: no integer overflow
+            boxes[i, r] = int(min(top, max(0.0, np.floor((lo - geo[r]) / cell))))
+            boxes[i, 3 + r] = int(min(top, max(-1.0, np.floor((hi - geo[r]) / cell))))
+            cells *= max(0, boxes[i, 3 + r] - boxes[i, r] + 1)
+        visits += cells
+    share = visits / max(1.0, m * float(dims[0] * dims[1] * dims[2]))
+    return a, b, mids, reach, boxes, dims, share
+
+
+@njit(cache=True, inline="always")
+def _near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k) -> bool:
+    """Whether sphere ``k`` is within ``distance`` of capsule ``i``: its bounding sphere first,
+    then the exact distance."""
+    c0 = obs_c[k, 0] - mids[i, 0]
+    c1 = obs_c[k, 1] - mids[i, 1]
+    c2 = obs_c[k, 2] - mids[i, 2]
+    lim = reach[i] + obs_r[k]
+    if c0 * c0 + c1 * c1 + c2 * c2 > lim * lim:
+        return False
+    return point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= distance + obs_r[k]
+
+
+@njit(cache=True)
+def near_cells(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep):
+    """The static spheres (``items``) near the capsules, each capsule visiting the cells of its
+    box (see :func:`query_boxes`); their count, written to ``keep``."""
+    seen = np.zeros(obs_c.shape[0], dtype=np.bool_)
+    count = 0
+    for i in range(cap_r.shape[0]):
+        for cx in range(boxes[i, 0], boxes[i, 3] + 1):
+            for cy in range(boxes[i, 1], boxes[i, 4] + 1):
+                for cz in range(boxes[i, 2], boxes[i, 5] + 1):
+                    key = (cx * dims[1] + cy) * dims[2] + cz
+                    for s in range(start[key], start[key + 1]):
+                        k = items[s]
+                        if seen[k]:
+                            continue
+                        if _near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
+                            seen[k] = True
+                            keep[count] = k
+                            count += 1
+    return count
+
+
+@njit(cache=True)
+def near_sweep(a, b, cap_r, mids, reach, obs_c, obs_r, distance, items, keep):
+    """The static spheres (``items``) near the capsules, by one sweep; their count, written to
+    ``keep``. :func:`vofabrik.geometry.sweep.mark_near` marks the candidates; only they take
+    the exact tests, capsule by capsule from the one that kept the sphere before."""
+    n = items.shape[0]
+    xs, ys, zs, rs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for s in range(n):
+        k = items[s]
+        xs[s], ys[s], zs[s], rs[s] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2], obs_r[k]
+    hit = np.zeros(n, dtype=np.bool_)
+    mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit)
+    m = cap_r.shape[0]
+    count = 0
+    first = 0
+    for s in range(n):
+        if not hit[s]:
+            continue
+        k = items[s]
+        for step in range(m):
+            i = first + step
+            if i >= m:
+                i -= m
+            if _near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
+                keep[count] = k
+                count += 1
+                first = i
+                break
+    return count
 
 
 @njit(cache=True)
