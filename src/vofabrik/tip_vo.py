@@ -49,6 +49,21 @@ def _ranked(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The candidate velocities ``(k·s, 3)`` [m/s] about ``v_pref`` (of norm ``speed`` > 0) and
     their order by distance to it (stable: ties keep the order of the table)."""
+    cand, cost = _candidates(v_pref, speed, directions, speeds)
+    return cand, np.argsort(cost, kind="mergesort")
+
+
+#: :func:`first_velocity` picks this many candidates in turn by their cost before it sorts the
+#: rest (the first is usually admissible; a sort of the 366 costs takes ~12 us).
+_PICKED = 8
+
+
+@njit(cache=True)
+def _candidates(
+    v_pref: np.ndarray, speed: float, directions: np.ndarray, speeds: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The candidate velocities ``(k·s, 3)`` [m/s] about ``v_pref`` (of norm ``speed`` > 0) and
+    their squared distances to it ``(k·s,)``."""
     e1 = v_pref / speed
     ref = np.array([0.0, 0.0, 1.0]) if abs(e1[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
     e2 = np.cross(e1, ref)
@@ -69,7 +84,7 @@ def _ranked(
                 cand[row, r] = x
                 c += (x - v_pref[r]) ** 2
             cost[row] = c
-    return cand, np.argsort(cost, kind="mergesort")
+    return cand, cost
 
 
 @njit(cache=True)
@@ -116,10 +131,21 @@ def first_velocity(
     speed = np.sqrt(np.sum(v_pref * v_pref))
     if speed == 0.0:
         return np.zeros((0, 3))
-    cand, order = _ranked(v_pref, speed, directions, speeds)
+    cand, cost = _candidates(v_pref, speed, directions, speeds)
     near, m = _reachable(tip, centers, velocities, radii, speed * horizon + inflate, horizon)
     rel = np.empty(3)
-    for idx in order:
+    # the candidates in _ranked's order: the first _PICKED by repeated minimum (the lowest
+    # index among equal costs, as the stable sort has it), then from the sort
+    left = cost.copy()
+    order = np.empty(0, dtype=np.int64)
+    for rank in range(cost.shape[0]):
+        if rank < _PICKED:
+            idx = np.argmin(left)
+            left[idx] = np.inf
+        else:
+            if rank == _PICKED:
+                order = np.argsort(cost, kind="mergesort")
+            idx = order[rank]
         v = cand[idx]
         soft = True
         for jj in range(m):
