@@ -45,7 +45,7 @@ def test_grid_query_equals_brute_force(scene):
 
 @pytest.mark.parametrize("scene", list(_scenes()), ids=lambda s: s.name)
 def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
-    """The grid query visits the capsules' cells or, when their boxes cover much of the grid,
+    """The grid query visits the capsules' cells or, when those cells hold many of the spheres,
     sweeps over every static sphere (``safety.SWEEP_SHARE``): each way, on its own, finds
     exactly the static spheres the brute-force query finds, at small and large distances (both
     ways are taken below)."""
@@ -63,7 +63,7 @@ def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
         )  # fmt: skip
         pa, pb, mids, reach, boxes, dims, share = safety.query_boxes(
             arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q, d,
-            a.grid_geo, a.grid_cell, a.static_r_max,
+            a.grid_geo, a.grid_start, a.grid_cell, a.static_r_max,
         )  # fmt: skip
         shares.append(share)
         keep = np.empty(len(a.radii), dtype=np.int64)

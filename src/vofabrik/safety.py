@@ -160,11 +160,11 @@ def near_spheres(
 
 
 #: :func:`near_spheres_grid` sweeps over all the static spheres instead of visiting cells when
-#: the capsules' boxes cover at least this share of the grid's cells on average: each capsule's
-#: visit reads the spheres of its cells and tests them one by one, the sweep tests all of them
-#: in vector registers (:func:`vofabrik.geometry.sweep.mark_near`). Measured on the cavity at
-#: NEAR + PAD (1241 spheres, 20 capsules): the cells cost 130 us a query at a share of 0.19,
-#: the sweep 45-50 us whatever the share; break-even near 0.07.
+#: the capsules' cells hold at least this share of the work of a sweep (see :func:`query_boxes`):
+#: a visit reads a sphere and tests it alone, the sweep tests all of them in vector registers
+#: (:func:`vofabrik.geometry.sweep.mark_near`). Measured on the cavity at NEAR + PAD (1241
+#: spheres, 20 capsules): the cells cost 130 us a query at a share of 0.19 (about 28 ns a
+#: visit), the sweep 45-50 us whatever the share (about 1.8 ns a sphere and capsule).
 SWEEP_SHARE = 0.06
 
 
@@ -195,13 +195,13 @@ def near_spheres_grid(
     ``geo``, ``start``, ``items``, ``cell``: a :func:`vofabrik.geometry.grid.build` grid over the
     static spheres (``items`` holding their indices into ``obs_c``), ``r_max`` their largest
     radius; ``moving``: indices of the moving spheres, tested one by one. Each capsule visits the
-    cells of its box grown by the reach (:func:`near_cells`), unless those boxes cover at least
-    :data:`SWEEP_SHARE` of the grid's cells on average: then one sweep tests every static sphere
-    (:func:`near_sweep`). Either way a static sphere is kept when some capsule passes the two
+    cells of its box grown by the reach (:func:`near_cells`), unless the spheres in those cells
+    make up at least :data:`SWEEP_SHARE` of a sweep's work: then one sweep tests every static
+    sphere (:func:`near_sweep`). Either way a static sphere is kept when some capsule passes the two
     tests of :func:`_near_test`, so both give the same spheres.
     """
     a, b, mids, reach, boxes, dims, share = query_boxes(
-        origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, cell, r_max
+        origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, start, cell, r_max
     )
     keep = np.empty(obs_c.shape[0], dtype=np.int64)
     if share >= SWEEP_SHARE:
@@ -227,12 +227,16 @@ def near_spheres_grid(
 
 
 @njit(cache=True)
-def query_boxes(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, cell, r_max):
+def query_boxes(
+    origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, start, cell, r_max
+):
     """What :func:`near_spheres_grid`'s two ways share: the capsules' axis end points ``a, b``
     and bounding spheres (``mids`` ``(m, 3)``, ``reach`` ``(m,)``: a sphere farther from a
     centre than the reach plus its radius fails the exact test; slack 1e-9 m for rounding), the
     cells of their boxes grown by the reach (``boxes`` ``(m, 6)``: low and high cell per axis,
-    of the grid's ``dims``) and the share of the grid's cells those boxes cover on average."""
+    of the grid's ``dims``) and the *share*: the spheres in those cells, counted once per
+    capsule, over ``m`` times all the grid's spheres (the cells' work over the sweep's). The
+    counts come from the grid's offsets ``start``, a row of cells along z at a time."""
     F = frames(origins, axes, q)
     a = transform_points(F, cap_frame, cap_a)
     b = transform_points(F, cap_frame, cap_b)
@@ -248,16 +252,19 @@ def query_boxes(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo,
         e0, e1, e2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
         reach[i] = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
         grow = cap_r[i] + distance + r_max + 1e-9
-        cells = 1.0
         for r in range(3):
             lo = min(a[i, r], b[i, r]) - grow
             hi = max(a[i, r], b[i, r]) + grow
             top = float(dims[r] - 1)  # clamp in floating point: no integer overflow
             boxes[i, r] = int(min(top, max(0.0, np.floor((lo - geo[r]) / cell))))
             boxes[i, 3 + r] = int(min(top, max(-1.0, np.floor((hi - geo[r]) / cell))))
-            cells *= max(0, boxes[i, 3 + r] - boxes[i, r] + 1)
-        visits += cells
-    share = visits / max(1.0, m * float(dims[0] * dims[1] * dims[2]))
+        if boxes[i, 5] < boxes[i, 2]:
+            continue
+        for cx in range(boxes[i, 0], boxes[i, 3] + 1):
+            for cy in range(boxes[i, 1], boxes[i, 4] + 1):
+                row = (cx * dims[1] + cy) * dims[2]
+                visits += start[row + boxes[i, 5] + 1] - start[row + boxes[i, 2]]
+    share = visits / max(1.0, m * float(start[start.shape[0] - 1]))
     return a, b, mids, reach, boxes, dims, share
 
 
