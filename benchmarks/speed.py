@@ -81,9 +81,12 @@ def plan_times(name: str, repeats: int, smoke: bool) -> dict[str, Any]:
         tr = vofabrik.plan(scene)
         wall = time.perf_counter() - t0
         # the bridge fallback's steps are computed all at once (its time is on the first one)
-        times += [s.compute_time for s in tr.steps if s.status.value != "bridged"]
+        own = [s.compute_time for s in tr.steps if s.status.value != "bridged"]
+        times += own
         runs.append(
             {
+                "median_ms": 1e3 * float(np.median(own)) if own else float("nan"),
+                "probe_after_ms": probe_ms(),
                 "steps": len(tr.steps),
                 "bridged": sum(s.status.value == "bridged" for s in tr.steps),
                 "goals": [g.status.value for g in tr.goals],
@@ -209,6 +212,13 @@ def batch_rates(n_free: int, n_scene: int, repeats: int, smoke: bool) -> dict[st
     }
 
 
+def _run_medians(p: dict[str, Any]) -> str:
+    """Each run's median step and the probe after it, ``0.18 (2.1), ...``."""
+    return ", ".join(
+        f"{fmt(r['median_ms'])} ({r['probe_after_ms']:.2f})" for r in p["runs"] if "median_ms" in r
+    )
+
+
 def markdown(out: dict[str, Any]) -> str:
     """The doc section: step times against the targets, cold start, batch rates."""
     m = out["meta"]
@@ -223,9 +233,13 @@ def markdown(out: dict[str, Any]) -> str:
         f"{TARGET_MEDIAN_MS} ms, p95 ≤ {TARGET_P95_MS} ms; the paper's Python VO-FABRIK: "
         f"{PAPER_MEAN_MS:g} ± {PAPER_STD_MS:g} ms (mean ± std).",
         "",
+        "The last column gives each run's own median and the CPU probe right after it: on a "
+        "virtual machine whose speed drifts, it shows how far the pooled figures mix states.",
+        "",
         "| scene | goals reached | steps per run | median [ms] | p95 [ms] | mean [ms] | max [ms] "
-        "| median ≤ 0.2 ms | p95 ≤ 1 ms | paper's 15 ms ÷ our median |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| median ≤ 0.2 ms | p95 ≤ 1 ms | paper's 15 ms ÷ our median "
+        "| each run's median [ms] (probe after it [ms]) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in out["plans"]:
         s = p["step_ms"]
@@ -235,7 +249,7 @@ def markdown(out: dict[str, Any]) -> str:
         lines.append(
             f"| {p['scene']} | {p['goals_reached']} | {p['steps_per_run']} | {fmt(s['median'])} "
             f"| {fmt(s['p95'])} | {fmt(s['mean'])} | {fmt(s['max'])} | {ok_m} | {ok_p} "
-            f"| {fmt(ratio)}× |"
+            f"| {fmt(ratio)}× | {_run_medians(p)} |"
         )
     c = out["cold"]["median_s"]
     ok = "yes" if c["process"] < TARGET_COLD_S else "**no**"
