@@ -109,6 +109,31 @@ def test_step_near_reuses_a_superset_and_equals_a_fresh_query(scale):
         assert reused < 10
 
 
+def test_after_a_new_frame_the_near_spheres_are_queried_directly_then_kept_again():
+    """Arrays that changed since the kept superset (a sensor's new frame) are queried
+    directly, without a new superset; a second step on the same arrays makes one, and later
+    steps reuse it; every step's array is the fresh query's (``_Run.direct_near``)."""
+    scene = cavity("extended")
+    run = planner._Run(scene, planner.RESOLUTION)
+    rng = np.random.default_rng(19)
+    walk = _walk(scene.robot, rng, 12, 0.002)
+    kinds = []
+    for k, q in enumerate(walk):
+        if k in (3, 4, 8):  # new frames: one each at steps 3 and 4, another at 8
+            sensed = (np.array([[2.0, 0.1 * k, 0.0]]), np.array([0.05]))
+            run.arr = planner._arrays(scene, sensed)
+        before, direct = run._near_cache, run.direct_near()
+        got = run.step_near(q, 0.0)
+        want = run.near(q, 0.0, planner.NEAR)
+        assert np.array_equal(got, want), k
+        kept = run._near_cache
+        if direct:
+            assert kept is before  # no superset made for arrays that may change again
+        kinds.append("direct" if direct else ("reused" if kept is before else "made"))
+    assert kinds == ["made", "reused", "reused", "direct", "direct", "made", "reused", "reused",
+                     "direct", "made", "reused", "reused"]  # fmt: skip
+
+
 def test_filter_superset_refuses_a_stale_superset():
     scene = cavity("extended")
     arm, c = scene.robot, scene.robot.capsules

@@ -80,6 +80,7 @@ def first_try(
     goal,
     t,
     have_cache,
+    direct,
     ref_a,
     ref_b,
     superset,
@@ -100,10 +101,12 @@ def first_try(
 
     ``params``: the planner's scalars, ``(time step, max speed, margin, berth, tip step, tip gap,
     tip radius, IK inflation, need, resolution, NEAR, near pad, step tolerance, rest, the first
-    variant's tip weight, the first step fraction)`` [s, m/s, m, ...]; ``iter_params``: ``(IK
-    iterations, pull window)``. ``ref_a, ref_b, superset``: the near cache
-    (:class:`vofabrik.planner._NearCache`), if ``have_cache``; when it is absent or stale a new one
-    is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
+    variant's tip weight, the first step fraction, the warm start's ratio)`` [s, m/s, m, ...];
+    ``iter_params``: ``(IK iterations, pull window)``. ``ref_a, ref_b, superset``: the near
+    cache (:class:`vofabrik.planner._NearCache`), if ``have_cache``; with ``direct`` (and no
+    valid cache) the near spheres are queried directly from the grid
+    (:meth:`vofabrik.planner._Run.direct_near`); otherwise, when the cache is absent or stale,
+    a new one is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
     :class:`vofabrik.planner._Arrays`), as :meth:`vofabrik.planner._Run.step_near` makes it.
     ``warm``: the IK starts from the warm start of a chain retracting along the line it was
     straight on (:meth:`vofabrik.planner._Run.warm_start` without extrapolation: ``q_prev`` the
@@ -129,8 +132,13 @@ def first_try(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, near_d,
             ref_a, ref_b, superset, pad,
         )  # fmt: skip
-    made = not valid
-    if made:
+    made = not valid and not direct
+    if direct:  # the spheres changed: queried directly, no superset kept (see _Run.direct_near)
+        near = safety.near_spheres_grid(
+            origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, velocities, t,
+            params[0], near_d, grid_geo, grid_start, grid_items, grid_cell, static_r_max, moving,
+        )  # fmt: skip
+    elif made:
         ref_a, ref_b = capsule_segments(origins, axes, cap_frame, cap_a, cap_b, q)
         superset = safety.near_spheres_grid(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, velocities, t,

@@ -312,6 +312,8 @@ class _Run:
         )  # fmt: skip
         self._fast_iters = np.array([STEP_ITERATIONS, PULL_WINDOW], dtype=np.int64)
         self._near_cache: _NearCache | None = None
+        #: the arrays of the last direct near query (see :meth:`direct_near`)
+        self._direct_arr: _Arrays | None = None
         #: the last held step of a static scene: (arrays, q, target bytes, clearance, sub-steps)
         self._held: tuple[_Arrays, bytes, float, int] | None = None
         #: the warm start's data (see :meth:`warm_start`): the last step that moved, (start,
@@ -364,11 +366,24 @@ class _Run:
             a.moving,
         )
 
+    def direct_near(self) -> bool:
+        """Whether the step's near spheres are better queried directly than through a new
+        superset: the spheres changed since the kept superset was made (a sensor's new frame),
+        and no direct query was made for these spheres yet. With a new frame every step a
+        superset would never be used twice (its wider query and the filter: 183 against 131 us
+        a step with the 10 000-point camera frames of ``benchmarks/sensed.py``); a second step
+        on the same frame makes one. The same array either way (see :mod:`vofabrik.near`)."""
+        cache = self._near_cache
+        return cache is not None and cache.arr is not self.arr and self._direct_arr is not self.arr
+
     def step_near(self, q: np.ndarray, t: float) -> np.ndarray:
         """``near(q, t, NEAR)``, the same array, from a superset kept across steps when the
-        scene is static (see :mod:`vofabrik.near`)."""
+        scene is static (see :mod:`vofabrik.near`; or directly, see :meth:`direct_near`)."""
         a = self.arr
         if len(a.moving):
+            return self.near(q, t, NEAR)
+        if self.direct_near():
+            self._direct_arr = a
             return self.near(q, t, NEAR)
         r, c = self.robot, self.robot.capsules
         cache = self._near_cache
@@ -712,6 +727,9 @@ class _Run:
         line, warm = self._line, self._prior is not None and self._line is not None
         q_line, (base, u, length) = (_EMPTY, (_ZERO3, _ZERO3, 0.0)) if line is None else line
         have = cache is not None and cache.arr is a
+        direct = self.direct_near()
+        if direct:
+            self._direct_arr = a
         if cache is None or not have:
             cache = _NearCache(a, _EMPTY3, _EMPTY3, _EMPTY_IDX)
         r, c, cm = self.robot, self.robot.capsules, a.cm
@@ -721,7 +739,7 @@ class _Run:
             cm.cover_start, cm.cover_local, cm.cover_r, cm.link_radius, cm.reach,
             a.centers, a.radii, a.velocities, tip_vo.DIRECTIONS, tip_vo.SPEEDS,
             self._fast_params, self._fast_iters, q, goal, t,
-            have, cache.ref_a, cache.ref_b, cache.superset,
+            have, direct, cache.ref_a, cache.ref_b, cache.superset,
             a.grid_geo, a.grid_start, a.grid_items, a.grid_cell, a.static_r_max, a.moving,
             warm, _EMPTY if self._prior is None else self._prior, q_line, base, u, length,
         )  # fmt: skip
