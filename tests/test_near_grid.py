@@ -68,8 +68,9 @@ def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
         shares.append(share)
         keep = np.empty(len(a.radii), dtype=np.int64)
         n = safety.near_sweep(
-            pa, pb, c.radius, mids, reach, a.centers, a.radii, d, a.grid_items, keep
-        )
+            pa, pb, c.radius, mids, reach, boxes, dims, a.centers, a.radii, d,
+            a.grid_start, a.grid_items, keep,
+        )  # fmt: skip
         assert np.array_equal(np.sort(keep[:n]), static[want])
         n = safety.near_cells(
             pa, pb, c.radius, mids, reach, boxes, dims, a.centers, a.radii, d,

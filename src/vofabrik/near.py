@@ -76,7 +76,8 @@ def filter_superset(
         k = sup[s]
         xs[s], ys[s], zs[s], rs[s] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2], obs_r[k]
     hit = np.zeros(n, dtype=np.bool_)
-    mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit)  # the candidates
+    first_s, last_s = np.zeros(m, dtype=np.int64), np.full(m, n, dtype=np.int64)
+    mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit, first_s, last_s)  # the candidates
     count = 0
     # a sphere is kept when some capsule passes both tests, whatever the order they are tried
     # in: each sphere tries first the capsule that kept the one before it (neighbours in the

@@ -205,7 +205,9 @@ def near_spheres_grid(
     )
     keep = np.empty(obs_c.shape[0], dtype=np.int64)
     if share >= SWEEP_SHARE:
-        count = near_sweep(a, b, cap_r, mids, reach, obs_c, obs_r, distance, items, keep)
+        count = near_sweep(
+            a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep
+        )
     else:
         count = near_cells(
             a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep
@@ -304,18 +306,27 @@ def near_cells(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, st
 
 
 @njit(cache=True)
-def near_sweep(a, b, cap_r, mids, reach, obs_c, obs_r, distance, items, keep):
+def near_sweep(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep):
     """The static spheres (``items``) near the capsules, by one sweep; their count, written to
-    ``keep``. :func:`vofabrik.geometry.sweep.mark_near` marks the candidates; only they take
-    the exact tests, capsule by capsule from the one that kept the sphere before."""
+    ``keep``. :func:`vofabrik.geometry.sweep.mark_near` marks the candidates, each capsule
+    asked about the spheres of the grid's slab of x cells its box spans (they come one after
+    another in ``items``; see :func:`query_boxes`); only they take the exact tests, capsule by
+    capsule from the one that kept the sphere before."""
     n = items.shape[0]
+    m = cap_r.shape[0]
     xs, ys, zs, rs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for s in range(n):
         k = items[s]
         xs[s], ys[s], zs[s], rs[s] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2], obs_r[k]
+    lo_s = np.zeros(m, dtype=np.int64)
+    hi_s = np.zeros(m, dtype=np.int64)
+    per_x = dims[1] * dims[2]  # cells in a slab of one x cell
+    for i in range(m):
+        if boxes[i, 3] >= boxes[i, 0] and boxes[i, 4] >= boxes[i, 1] and boxes[i, 5] >= boxes[i, 2]:
+            lo_s[i] = start[boxes[i, 0] * per_x]
+            hi_s[i] = start[(boxes[i, 3] + 1) * per_x]
     hit = np.zeros(n, dtype=np.bool_)
-    mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit)
-    m = cap_r.shape[0]
+    mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit, lo_s, hi_s)
     count = 0
     first = 0
     for s in range(n):

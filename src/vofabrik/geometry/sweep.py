@@ -30,22 +30,25 @@ def mark_near(
     cap_r: np.ndarray,
     distance: float,
     hit: np.ndarray,
+    first: np.ndarray,
+    last: np.ndarray,
 ) -> None:
     """Set ``hit[s]`` (``(n,)`` bool) for each sphere ``s`` that may lie within ``distance`` [m]
-    of some capsule; never leaves unset one that does.
+    of some capsule; never leaves unset one that does, among the spheres ``first[i] <= s <
+    last[i]`` that capsule ``i`` is asked about (``(m,)`` int64 each; the caller knows the others
+    to be out of its reach).
 
     Spheres as coordinate rows ``xs, ys, zs`` and radii ``rs``, each ``(n,)`` [m]; capsules as
     axis end points ``a, b`` ``(m, 3)`` [m] and radii ``cap_r`` ``(m,)`` [m]. ``hit`` is not
     cleared first.
     """
-    n = xs.shape[0]
     for i in range(cap_r.shape[0]):
         a0, a1, a2 = a[i, 0], a[i, 1], a[i, 2]
         u0, u1, u2 = b[i, 0] - a0, b[i, 1] - a1, b[i, 2] - a2
         den = u0 * u0 + u1 * u1 + u2 * u2
         inv = 1.0 / den if den > 0.0 else 0.0
         lim = cap_r[i] + distance + SLACK
-        for s in range(n):
+        for s in range(first[i], last[i]):
             e0, e1, e2 = xs[s] - a0, ys[s] - a1, zs[s] - a2
             t = (e0 * u0 + e1 * u1 + e2 * u2) * inv
             t = min(1.0, max(0.0, t))
