@@ -42,15 +42,13 @@ def build_pair(
     """
     m = first.shape[0]
     n = m + second.shape[0]
-    lo = np.zeros(3)
-    hi = np.zeros(3)
-    for r in range(3):
-        for i in range(n):
-            v = first[i, r] if i < m else second[i - m, r]
-            if i == 0 or v < lo[r]:
-                lo[r] = v
-            if i == 0 or v > hi[r]:
-                hi[r] = v
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    _bounds(first, lo, hi)
+    _bounds(second, lo, hi)
+    if n == 0:
+        lo[:] = 0.0
+        hi[:] = 0.0
     dims = np.ones(3, dtype=np.int64)
     while True:  # cells per axis counted in floating point first: no integer overflow
         total_f = 1.0
@@ -65,14 +63,8 @@ def build_pair(
         total *= dims[r]
     count = np.zeros(total + 1, dtype=np.int64)
     key = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        k = 0
-        for r in range(3):
-            v = first[i, r] if i < m else second[i - m, r]
-            c = min(dims[r] - 1, max(0, int((v - lo[r]) / cell)))
-            k = k * dims[r] + c
-        key[i] = k
-        count[k + 1] += 1
+    _keys(first, lo, dims, cell, key, 0, count)
+    _keys(second, lo, dims, cell, key, m, count)
     for k in range(total):
         count[k + 1] += count[k]
     fill = count[:-1].copy()
@@ -82,3 +74,28 @@ def build_pair(
         fill[key[i]] += 1
     geo = np.array([lo[0], lo[1], lo[2], float(dims[0]), float(dims[1]), float(dims[2])])
     return geo, count, items, cell
+
+
+@njit(cache=True)
+def _bounds(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    """Lower ``lo`` and raise ``hi`` ``(3,)`` to the bounds of ``points`` ``(k, 3)`` [m]."""
+    for i in range(points.shape[0]):
+        for r in range(3):
+            v = points[i, r]
+            if v < lo[r]:
+                lo[r] = v
+            if v > hi[r]:
+                hi[r] = v
+
+
+@njit(cache=True)
+def _keys(points, lo, dims, cell, key, at, count) -> None:
+    """The cell of each of ``points`` ``(k, 3)`` into ``key[at:at + k]``, counted in
+    ``count[cell + 1]``."""
+    for i in range(points.shape[0]):
+        k = 0
+        for r in range(3):
+            c = min(dims[r] - 1, max(0, int((points[i, r] - lo[r]) / cell)))
+            k = k * dims[r] + c
+        key[at + i] = k
+        count[k + 1] += 1
