@@ -21,8 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.geometry.distance import point_segment
-from vofabrik.geometry.sweep import mark_near
+from vofabrik.geometry.sweep import bounding, keep_marked, mark_near, rows
 from vofabrik.robot.kinematics import frames, transform_points
 
 #: Extra distance of the superset query [m]: the arm may move this far before a new query.
@@ -61,46 +60,12 @@ def filter_superset(
             db += (b[i, r] - ref_b[i, r]) ** 2
         if da > lim2 or db > lim2:
             return np.empty(0, dtype=np.int64), False
-    mids = np.empty((m, 3))
-    reach = np.empty(m)
-    for i in range(m):
-        for r in range(3):
-            mids[i, r] = 0.5 * (a[i, r] + b[i, r])
-        e0, e1, e2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
-        # the capsule's bounding sphere (slack 1e-9 m for rounding), as in the grid query
-        reach[i] = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
+    mids, reach = bounding(a, b, cap_r, distance)  # as in the grid query
     n = sup.shape[0]
     keep = np.empty(n, dtype=np.int64)
-    xs, ys, zs, rs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    for s in range(n):
-        k = sup[s]
-        xs[s], ys[s], zs[s], rs[s] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2], obs_r[k]
+    xs, ys, zs, rs = rows(obs_c, obs_r, sup)
     hit = np.zeros(n, dtype=np.bool_)
     first_s, last_s = np.zeros(m, dtype=np.int64), np.full(m, n, dtype=np.int64)
     mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit, first_s, last_s)  # the candidates
-    count = 0
-    # a sphere is kept when some capsule passes both tests, whatever the order they are tried
-    # in: each sphere tries first the capsule that kept the one before it (neighbours in the
-    # scene's order are usually near the same capsule), then the others in turn
-    first = 0
-    for s in range(n):
-        if not hit[s]:
-            continue
-        k = sup[s]
-        slack = distance + obs_r[k]
-        for step in range(m):
-            i = first + step
-            if i >= m:
-                i -= m
-            c0 = obs_c[k, 0] - mids[i, 0]
-            c1 = obs_c[k, 1] - mids[i, 1]
-            c2 = obs_c[k, 2] - mids[i, 2]
-            lim = reach[i] + obs_r[k]
-            if c0 * c0 + c1 * c1 + c2 * c2 > lim * lim:
-                continue
-            if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= slack:
-                keep[count] = k
-                count += 1
-                first = i
-                break
+    count = keep_marked(a, b, cap_r, mids, reach, obs_c, obs_r, distance, sup, hit, keep)
     return keep[:count], True

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik.geometry.distance import point_segment, segment_segment
-from vofabrik.geometry.sweep import mark_near
+from vofabrik.geometry.sweep import bounding, keep_marked, mark_near, near_test, rows
 from vofabrik.robot.kinematics import frames, transform_points
 
 #: Slack on the bounding-sphere lower bound of a capsule pair's distance [m] (covers rounding).
@@ -198,7 +198,7 @@ def near_spheres_grid(
     cells of its box grown by the reach (:func:`near_cells`), unless the spheres in those cells
     make up at least :data:`SWEEP_SHARE` of a sweep's work: then one sweep tests every static
     sphere (:func:`near_sweep`). Either way a static sphere is kept when some capsule passes the two
-    tests of :func:`_near_test`, so both give the same spheres.
+    tests of :func:`vofabrik.geometry.sweep.near_test`, so both give the same spheres.
     """
     a, b, mids, reach, boxes, dims, share = query_boxes(
         origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, start, cell, r_max
@@ -245,14 +245,9 @@ def query_boxes(
     m = cap_r.shape[0]
     dims = np.array([int(geo[3]), int(geo[4]), int(geo[5])])
     boxes = np.empty((m, 6), dtype=np.int64)
-    mids = np.empty((m, 3))
-    reach = np.empty(m)
-    visits = 0.0  # the cells of the capsules' boxes, counted once per capsule
+    mids, reach = bounding(a, b, cap_r, distance)
+    visits = 0.0  # the spheres in the capsules' cells, counted once per capsule
     for i in range(m):
-        for r in range(3):
-            mids[i, r] = 0.5 * (a[i, r] + b[i, r])
-        e0, e1, e2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
-        reach[i] = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
         grow = cap_r[i] + distance + r_max + 1e-9
         for r in range(3):
             lo = min(a[i, r], b[i, r]) - grow
@@ -270,19 +265,6 @@ def query_boxes(
     return a, b, mids, reach, boxes, dims, share
 
 
-@njit(cache=True, inline="always")
-def _near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k) -> bool:
-    """Whether sphere ``k`` is within ``distance`` of capsule ``i``: its bounding sphere first,
-    then the exact distance."""
-    c0 = obs_c[k, 0] - mids[i, 0]
-    c1 = obs_c[k, 1] - mids[i, 1]
-    c2 = obs_c[k, 2] - mids[i, 2]
-    lim = reach[i] + obs_r[k]
-    if c0 * c0 + c1 * c1 + c2 * c2 > lim * lim:
-        return False
-    return point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= distance + obs_r[k]
-
-
 @njit(cache=True)
 def near_cells(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep):
     """The static spheres (``items``) near the capsules, each capsule visiting the cells of its
@@ -298,7 +280,7 @@ def near_cells(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, st
                         k = items[s]
                         if seen[k]:
                             continue
-                        if _near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
+                        if near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
                             seen[k] = True
                             keep[count] = k
                             count += 1
@@ -314,10 +296,7 @@ def near_sweep(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, st
     capsule from the one that kept the sphere before."""
     n = items.shape[0]
     m = cap_r.shape[0]
-    xs, ys, zs, rs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    for s in range(n):
-        k = items[s]
-        xs[s], ys[s], zs[s], rs[s] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2], obs_r[k]
+    xs, ys, zs, rs = rows(obs_c, obs_r, items)
     lo_s = np.zeros(m, dtype=np.int64)
     hi_s = np.zeros(m, dtype=np.int64)
     per_x = dims[1] * dims[2]  # cells in a slab of one x cell
@@ -327,22 +306,7 @@ def near_sweep(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, st
             hi_s[i] = start[(boxes[i, 3] + 1) * per_x]
     hit = np.zeros(n, dtype=np.bool_)
     mark_near(xs, ys, zs, rs, a, b, cap_r, distance, hit, lo_s, hi_s)
-    count = 0
-    first = 0
-    for s in range(n):
-        if not hit[s]:
-            continue
-        k = items[s]
-        for step in range(m):
-            i = first + step
-            if i >= m:
-                i -= m
-            if _near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
-                keep[count] = k
-                count += 1
-                first = i
-                break
-    return count
+    return keep_marked(a, b, cap_r, mids, reach, obs_c, obs_r, distance, items, hit, keep)
 
 
 @njit(cache=True)

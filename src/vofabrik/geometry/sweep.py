@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik.geometry.distance import point_segment
+
 #: Allowance of the sweep's test over the exact one [m].
 SLACK = 1e-9
 
@@ -55,3 +57,70 @@ def mark_near(
             d0, d1, d2 = e0 - t * u0, e1 - t * u1, e2 - t * u2
             reach = lim + rs[s]
             hit[s] |= (d0 * d0 + d1 * d1 + d2 * d2) <= reach * reach
+
+
+@njit(cache=True, inline="always")
+def near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k) -> bool:
+    """The exact test: whether sphere ``k`` (of ``obs_c`` ``(n, 3)``, ``obs_r`` ``(n,)`` [m]) is
+    within ``distance`` [m] of capsule ``i`` (axis ``a[i]``-``b[i]``, radius ``cap_r[i]``): the
+    capsule's bounding sphere first (centre ``mids[i]``, ``reach[i]`` = half its length plus
+    its radius, ``distance`` and 1e-9 m), then the distance to the axis."""
+    c0 = obs_c[k, 0] - mids[i, 0]
+    c1 = obs_c[k, 1] - mids[i, 1]
+    c2 = obs_c[k, 2] - mids[i, 2]
+    lim = reach[i] + obs_r[k]
+    if c0 * c0 + c1 * c1 + c2 * c2 > lim * lim:
+        return False
+    return point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= distance + obs_r[k]
+
+
+@njit(cache=True, inline="always")
+def keep_marked(a, b, cap_r, mids, reach, obs_c, obs_r, distance, idx, hit, keep) -> int:
+    """The spheres ``idx[s]`` with ``hit[s]`` that pass :func:`near_test` with some capsule,
+    in the order of ``idx``, written to ``keep``; their count. Each tries first the capsule that
+    kept the sphere before it (neighbours are usually near the same capsule), then the others
+    in turn; the answer does not depend on that order."""
+    m = cap_r.shape[0]
+    count = 0
+    first = 0
+    for s in range(idx.shape[0]):
+        if not hit[s]:
+            continue
+        k = idx[s]
+        for step in range(m):
+            i = first + step
+            if i >= m:
+                i -= m
+            if near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
+                keep[count] = k
+                count += 1
+                first = i
+                break
+    return count
+
+
+@njit(cache=True, inline="always")
+def rows(obs_c, obs_r, idx):
+    """The spheres ``idx`` ``(n,)`` of ``obs_c`` ``(N, 3)``, ``obs_r`` ``(N,)`` as the coordinate
+    rows and radii :func:`mark_near` takes: ``(xs, ys, zs, rs)``, each ``(n,)`` [m]."""
+    n = idx.shape[0]
+    xs, ys, zs, rs = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for s in range(n):
+        k = idx[s]
+        xs[s], ys[s], zs[s], rs[s] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2], obs_r[k]
+    return xs, ys, zs, rs
+
+
+@njit(cache=True, inline="always")
+def bounding(a, b, cap_r, distance):
+    """The capsules' bounding spheres for :func:`near_test`: centres ``(m, 3)`` and reaches
+    ``(m,)`` (half the length plus the radius, ``distance`` and 1e-9 m for rounding) [m]."""
+    m = cap_r.shape[0]
+    mids = np.empty((m, 3))
+    reach = np.empty(m)
+    for i in range(m):
+        for r in range(3):
+            mids[i, r] = 0.5 * (a[i, r] + b[i, r])
+        e0, e1, e2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
+        reach[i] = 0.5 * np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + cap_r[i] + distance + 1e-9
+    return mids, reach
