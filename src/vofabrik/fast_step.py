@@ -133,18 +133,18 @@ def first_try(
             ref_a, ref_b, superset, pad,
         )  # fmt: skip
     made = not valid and not direct
-    if direct:  # the spheres changed: queried directly, no superset kept (see _Run.direct_near)
-        near = safety.near_spheres_grid(
+    if not valid:
+        # the spheres changed (direct): queried at NEAR, no superset kept (_Run.direct_near);
+        # otherwise a new superset at NEAR + pad, filtered as step_near does
+        found = safety.near_spheres_grid(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, velocities, t,
-            params[0], near_d, grid_geo, grid_start, grid_items, grid_cell, static_r_max, moving,
+            params[0], near_d if direct else near_d + pad, grid_geo, grid_start, grid_items,
+            grid_cell, static_r_max, moving,
         )  # fmt: skip
-    elif made:
+        near = found
+    if made:
         ref_a, ref_b = capsule_segments(origins, axes, cap_frame, cap_a, cap_b, q)
-        superset = safety.near_spheres_grid(
-            origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, velocities, t,
-            params[0], near_d + pad, grid_geo, grid_start, grid_items, grid_cell,
-            static_r_max, moving,
-        )  # fmt: skip
+        superset = found
         near = filter_superset(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, near_d,
             ref_a, ref_b, superset, pad,

@@ -728,8 +728,6 @@ class _Run:
         q_line, (base, u, length) = (_EMPTY, (_ZERO3, _ZERO3, 0.0)) if line is None else line
         have = cache is not None and cache.arr is a
         direct = self.direct_near()
-        if direct:
-            self._direct_arr = a
         if cache is None or not have:
             cache = _NearCache(a, _EMPTY3, _EMPTY3, _EMPTY_IDX)
         r, c, cm = self.robot, self.robot.capsules, a.cm
@@ -746,7 +744,9 @@ class _Run:
         if out[6]:  # a new superset: kept as step_near would keep it
             self._near_cache = _NearCache(a, out[7], out[8], out[9])
         if out[0] != fast_step.MOVED:
-            return None
+            return None  # (after a direct query step_near still sees direct_near: no superset)
+        if direct:
+            self._direct_arr = a
         if out[10]:  # the tip has left the line: as warm_start, forget it
             self._line = None
         return out[1], StepStatus.MOVED, int(out[2]), float(out[3]), float(out[4]), int(out[5])
