@@ -349,29 +349,36 @@ def _stop_with_parent() -> None:
     ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-@pytest.fixture
-def ray_head():
-    """A single-node Ray cluster of 1 CPU in its own process session; yields its address.
+@pytest.fixture(params=["gcs", "client"])
+def ray_head(request):
+    """A single-node Ray cluster of 1 CPU in its own process session; yields its address: the
+    head's ``HOST:PORT`` (``gcs``) or its Ray Client server's ``ray://HOST:PORT`` (``client``,
+    which needs ``grpcio``, the ``ray[client]`` extra).
 
     ``ray start --head --block`` runs in a fresh folder (its session files and the cwd of its
     workers). It is stopped through its own process (SIGTERM: it ends what it started), then
     any process left in its session is killed by id; never ``ray stop``, which would end every
     Ray process on the machine. If pytest itself is killed, ``ray start`` gets SIGTERM too.
+    The runtime-env agent gets a fixed free port: with its default (0) the client server cannot
+    start a session for a client (Ray 2.61: "SpecificServer startup failed").
     """
     ray = pytest.importorskip("ray")
+    if request.param == "client":
+        pytest.importorskip("grpc", reason="ray:// needs grpcio (pip install 'ray[client]')")
     exe = Path(sys.executable).parent / "ray"
     if not exe.is_file():
         pytest.skip(f"no ray command next to {sys.executable}")
     if not Path("/proc/self/stat").exists():
         pytest.skip("needs /proc to check that no cluster process is left")
     tmp = Path(tempfile.mkdtemp(prefix="vfray"))  # short: Ray's socket paths have a length limit
-    port = free_port()
+    port, client_port = free_port(), free_port()
     env = {**os.environ, "PYTHONPATH": str(Path(sweep.__file__).parents[2])}  # this vofabrik
     log = (tmp / "head.log").open("w")
     head = subprocess.Popen(
         [str(exe), "start", "--head", "--block", f"--port={port}", "--num-cpus=1",
          "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={tmp}",
-         f"--dashboard-agent-listen-port={free_port()}"],
+         f"--dashboard-agent-listen-port={free_port()}", f"--ray-client-server-port={client_port}",
+         f"--runtime-env-agent-port={free_port()}"],
         cwd=tmp, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
         preexec_fn=_stop_with_parent,
     )  # fmt: skip
@@ -381,7 +388,10 @@ def ray_head():
             if head.poll() is not None or time.monotonic() > deadline:
                 pytest.fail(f"ray start failed:\n{(tmp / 'head.log').read_text()[-3000:]}")
             time.sleep(0.1)
-        yield f"127.0.0.1:{port}"
+        if request.param == "client":
+            yield f"ray://127.0.0.1:{client_port}"
+        else:
+            yield f"127.0.0.1:{port}"
     finally:
         if ray.is_initialized():
             ray.shutdown()
@@ -406,8 +416,9 @@ def test_a_ray_cluster_gives_the_same_rows_and_resumes(folder, ray_head, monkeyp
     and the point cloud relative to the scene: the workers load each by its absolute path.
     """
     ray = pytest.importorskip("ray")
+    folder = folder / ("client" if ray_head.startswith("ray://") else "gcs")  # one per address
     nested = folder / "nested"
-    nested.mkdir(exist_ok=True)
+    nested.mkdir(parents=True)
     (nested / "cloud.xyz").write_text("2.65 0.3 0.0\n2.65 0.32 0.0\n")
     obstacle = "  - {type: points, file: cloud.xyz, radius: 0.08}"
     write(nested, "cloud_base.yaml", BASE.replace("  - {center: [2.65, 0.3, 0.0], radius: 0.08}",
@@ -443,6 +454,49 @@ def test_a_ray_cluster_gives_the_same_rows_and_resumes(folder, ray_head, monkeyp
     assert type(info.value) is sweep.SceneChangedError  # the error itself, not Ray's wrapper
     assert str(info.value).startswith(spec.runs[0].scene_ref)  # its message, no task traceback
     assert sweep.read_table(folder / "changed.csv") == []
+
+
+class _FakeRay:
+    """``ray.init`` that fails ``failures`` times with ``error``, then connects."""
+
+    def __init__(self, failures: int, error: Exception) -> None:
+        self.failures, self.error, self.calls, self.connected = failures, error, 0, False
+
+    def init(self, address: str, log_to_driver: bool) -> None:
+        self.calls += 1
+        if self.calls <= self.failures:
+            raise self.error
+        self.connected = True
+
+    def is_initialized(self) -> bool:
+        return self.connected
+
+    def shutdown(self) -> None:
+        self.connected = False
+
+
+@pytest.mark.parametrize(
+    ("address", "failures", "message", "calls", "raises"),
+    [
+        ("ray://h:1", 2, "Initialization failure from server: x", 3, False),
+        ("ray://h:1", 3, "Initialization failure from server: x", 3, True),
+        ("h:1", 1, "Initialization failure from server: x", 1, True),  # not a client address
+        ("ray://h:1", 1, "something else", 1, True),
+    ],
+)
+def test_a_ray_client_connection_is_retried_only_when_its_session_fails_to_start(
+    monkeypatch, address, failures, message, calls, raises
+):
+    from vofabrik.sweep import executors
+
+    monkeypatch.setattr(executors, "CLIENT_RETRY_S", 0.0)
+    fake = _FakeRay(failures, ConnectionAbortedError(message))
+    if raises:
+        with pytest.raises(ConnectionAbortedError, match=message):
+            executors._connect(fake, address)
+    else:
+        executors._connect(fake, address)
+    assert fake.calls == calls and fake.connected is not raises
 
 
 def test_an_absent_ray_cluster_is_a_clear_error(folder, capsys):

@@ -9,6 +9,7 @@ import multiprocessing
 import os
 import signal
 import socket
+import time
 from collections.abc import Iterator, Sequence
 
 from vofabrik.errors import InvalidInputError, VofabrikError
@@ -109,9 +110,37 @@ def ray_cluster(
         if address == "local":
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
         else:
-            ray.init(address=address, log_to_driver=False)
+            _connect(ray, address)
         started = True
     return _ray_rows(ray, specs, started)
+
+
+#: Connection attempts to a Ray Client (``ray://``) address, and the pause between them [s].
+CLIENT_ATTEMPTS = 3
+CLIENT_RETRY_S = 1.0
+
+
+def _connect(ray, address: str) -> None:
+    """``ray.init(address=address)``; a ``ray://`` address is tried up to
+    :data:`CLIENT_ATTEMPTS` times when its server fails to start the client's session.
+
+    Ray 2.61's client server now and then fails to start a client's own server process (its log
+    says "SpecificServer startup failed", the process exiting at once with an empty log; seen in
+    one of a few connections while the cluster ran earlier clients' tasks), and the client gets
+    ``ConnectionAbortedError("Initialization failure from server ...")``. A new connection then
+    works. Other errors, and the last attempt's, are raised as they are.
+    """
+    for attempt in range(1, CLIENT_ATTEMPTS + 1):
+        try:
+            ray.init(address=address, log_to_driver=False)
+            return
+        except ConnectionAbortedError as exc:
+            retry = address.startswith("ray://") and "Initialization failure" in str(exc)
+            if not retry or attempt == CLIENT_ATTEMPTS:
+                raise
+            if ray.is_initialized():
+                ray.shutdown()
+            time.sleep(CLIENT_RETRY_S)
 
 
 def _ray_rows(ray, specs: Sequence[RunSpec], started: bool) -> Iterator[RunRow]:
