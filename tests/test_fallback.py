@@ -296,3 +296,44 @@ def test_with_a_sensor_the_tip_path_avoids_the_sensed_obstacles():
     assert plan_tip_path(scene, traj.positions[-1], goal).found
     assert traj.meta["fallback"]["tip_paths"][0]["status"] == "no_path"
     assert g.reason.startswith("fallback: no clear tip path found")
+
+
+# ---- an oriented goal behind the cup -----------------------------------------------------------
+
+#: The direction the Float Arm's last link ends in when the position fallback reaches the cup's
+#: goal (rounded): an orientation it can take there.
+CUP_DIRECTION = [0.757, 0.65, 0.073]
+
+
+@pytest.fixture(scope="module")
+def cup_oriented(cup) -> Scene:
+    import yaml
+
+    data = yaml.safe_load(CUP.read_text())
+    goal = {"position": list(cup.goals[0]), "direction": CUP_DIRECTION, "angle_tolerance": 0.1}
+    return scene_from_dict({**data, "goals": [goal]}, str(CUP), CUP.parent)
+
+
+def test_an_oriented_goal_behind_the_cup_is_reached_only_with_the_fallback(cup_oriented):
+    local = vofabrik.plan(cup_oriented).goals[0]
+    assert local.status is GoalStatus.BLOCKED and local.method is GoalMethod.LOCAL
+    assert local.reason == "stalled" and local.distance > 0.2
+    traj = vofabrik.plan(cup_oriented, fallback=True)
+    g = traj.goals[0]
+    assert g.status is GoalStatus.REACHED and g.method is GoalMethod.FALLBACK
+    assert g.distance <= cup_oriented.tolerance
+    assert g.angle_error is not None and g.angle_error <= 0.1
+    paths = traj.meta["fallback"]["tip_paths"]
+    assert [p["status"] for p in paths] == ["found"] and paths[0]["goal"] == 0
+    # the last link's direction by forward kinematics agrees with the record
+    pts = cup_oriented.robot.forward_kinematics(traj.positions[-1])
+    u = (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
+    d = np.array(CUP_DIRECTION) / np.linalg.norm(CUP_DIRECTION)
+    assert np.arccos(np.clip(u @ d, -1.0, 1.0)) == pytest.approx(g.angle_error, abs=1e-6)
+    assert assert_safe(cup_oriented, traj).ok
+
+
+def test_an_oriented_goal_with_the_bridge_fallback_says_the_bridge_is_for_positions(cup_oriented):
+    g = vofabrik.plan(cup_oriented, fallback="bridge").goals[0]
+    assert g.status is GoalStatus.BLOCKED and g.method is GoalMethod.LOCAL
+    assert g.reason == "stalled (the bridge fallback is for position goals)"

@@ -997,6 +997,7 @@ def _oriented_record(
     steps: int,
     q: np.ndarray,
     reason: str = "",
+    method: GoalMethod = GoalMethod.LOCAL,
 ) -> GoalRecord:
     pose = run.pose(q)
     return GoalRecord(
@@ -1008,6 +1009,7 @@ def _oriented_record(
         None if spec.orientation is None else tuple(spec.orientation.tolist()),
         spec.angle_tolerance,
         tipgoal.angle_error(spec, pose),
+        method=method,
         reason=reason,
     )
 
@@ -1022,14 +1024,25 @@ def _plan_oriented(
     out: tuple[list, list, list],
     on_step: Callable[[StepRecord], None] | None,
     sensing: _Sensing | None = None,
+    rrt: fallback_.RRT | None = None,
+    tip_paths: list[dict] | None = None,
+    bridge: bool = False,
 ) -> tuple[np.ndarray, float, bool, GoalRecord]:
     """Plan to the oriented goal ``gi`` from ``q`` at ``t``; appends to ``out`` (positions,
-    times, steps). Returns the new ``q``, ``t``, whether the run ended, and the goal's record."""
+    times, steps). Returns the new ``q``, ``t``, whether the run ended, and the goal's record.
+
+    With ``rrt``: when the steps stall with the tip away from the goal's position, a global tip
+    path to that position is planned (its summary appended to ``tip_paths``) and followed with
+    position steps up to its last waypoint but one; from there (heading for the goal itself)
+    the oriented steps take over again. At most ``rrt.tries`` paths per goal. ``bridge``: the
+    bridge fallback was asked for (it serves position goals only; the reason says so).
+    """
     scene = run.scene
     positions, times, steps = out
     if ended:
         return q, t, True, _oriented_record(run, spec, GoalStatus.SKIPPED, 0, q)
     status, n_steps, reason = None, 0, ""
+    method, detour, detours = GoalMethod.LOCAL, None, 0
     problem = goal_problem(scene, spec.position, run) or oriented_problem(run, spec)
     if problem:
         status, reason = GoalStatus.UNREACHABLE, problem
@@ -1045,16 +1058,41 @@ def _plan_oriented(
         if n_steps >= scene.max_steps:
             status = GoalStatus.OUT_OF_STEPS
             break
-        err = dist + run.length * ang
+        target = None
+        if detour is not None:
+            target = detour.target(pose.position)
+            if detour.index >= len(detour.path.waypoints) - 1:  # heading for the goal itself
+                detour, target, best, since = None, None, np.inf, 0
+        err = dist + run.length * ang if detour is None else detour.remaining(pose.position)
         if err < best - 1e-3:
             best, since = err, 0
         elif since >= STALL_STEPS:
-            status, reason = GoalStatus.BLOCKED, "stalled (the global fallback is for positions)"
+            if rrt is not None and detours < rrt.tries and dist > scene.tolerance:
+                detours += 1
+                now = None  # with a sensor: the run's spheres, the sensed ones too
+                if sensing is not None:
+                    now = (run.arr.centers + t * run.arr.velocities, run.arr.radii)
+                path = fallback_.plan_tip_path(scene, q, spec.position, t=t, rrt=rrt, spheres=now)
+                if tip_paths is not None:
+                    tip_paths.append({"goal": gi, "time": t, **path.summary()})
+                if path.found:
+                    detour = fallback_.Detour(path, rrt.waypoint_tolerance)
+                    method, best, since = GoalMethod.FALLBACK, np.inf, 0
+                    continue
+                reason = f"fallback: {path.reason}"
+            elif bridge:
+                reason = "stalled (the bridge fallback is for position goals)"
+            status = GoalStatus.BLOCKED
+            reason = reason or ("stalled" if detour is None else "stalled on the tip path")
             break
         if sensing is not None:
             sensing.update(t)
         t0 = time.perf_counter()
-        res = run.step_oriented(q, spec, t)
+        if target is None:
+            res = run.step_oriented(q, spec, t)
+        else:
+            moved = run.step(q, target, t)
+            res = None if moved is None else (*moved, tipgoal.angle_error(spec, run.pose(moved[0])))
         elapsed = time.perf_counter() - t0
         if res is None:
             status, reason = GoalStatus.BLOCKED, "the arm could not stay clear"
@@ -1084,7 +1122,7 @@ def _plan_oriented(
         since += 1
         if on_step is not None:
             on_step(rec)
-    return q, t, ended, _oriented_record(run, spec, status, n_steps, q, reason)
+    return q, t, ended, _oriented_record(run, spec, status, n_steps, q, reason, method)
 
 
 class _Sensing:
@@ -1244,7 +1282,18 @@ def plan(
             spec = scene.goal(gi)
             if spec is not None and isinstance(run, _OrientedRun):
                 q, t, ended, g_rec = _plan_oriented(
-                    run, gi, spec, q, t, ended, (positions, times, steps), on_step, sensing
+                    run,
+                    gi,
+                    spec,
+                    q,
+                    t,
+                    ended,
+                    (positions, times, steps),
+                    on_step,
+                    sensing,
+                    rrt,
+                    tip_paths,
+                    bridge_cfg is not None,
                 )
                 goals.append(g_rec)
                 continue
