@@ -196,7 +196,8 @@ def cover_ms(sensor: Sensor, count: int) -> dict[str, float]:
 def placements() -> str:
     """The planning test's dropping ball at 18 places along and beside the Float Arm tip's
     straight path (``--placements``): which runs reach the goal and whether each passes the FCL
-    check against its frames (needs ``vofabrik[check]``)."""
+    check against its frames (needs ``vofabrik[check]``); each run planned without and with the
+    global fallback (``fallback=True``: an RRT tip path when the steps stall)."""
     from vofabrik.fcl_check import ViolationKind
 
     rng = np.random.default_rng(7)
@@ -206,8 +207,11 @@ def placements() -> str:
         vofabrik.robots.float_arm(), np.zeros(19), [[2.4, 0.6, 0.0]], (), max_steps=150
     )
     tip, goal, side = np.array([2.85, 0, 0]), np.array([2.4, 0.6, 0]), np.array([0.8, 0.6, 0])
-    rows = ["| along | beside [m] | goal | steps | FCL violations | min clearance [m] |"]
-    rows.append("|---|---|---|---|---|---|")
+    rows = [
+        "| along | beside [m] | goal | steps | FCL violations | min clearance [m] "
+        "| with the fallback: goal (method) | steps | FCL violations | min clearance [m] |"
+    ]
+    rows.append("|---|---|---|---|---|---|---|---|---|---|")
     for frac in (0.3, 0.5, 0.7):
         for d in (-0.1, -0.07, -0.04, 0.04, 0.07, 0.1):
             spot = tip + frac * (goal - tip) + d * side
@@ -216,13 +220,16 @@ def placements() -> str:
                 return blob + spot + np.array([0.0, 0.0, max(0.0, 0.3 - 0.5 * t)])
 
             sensor = Sensor.from_callable(cloud, 10.0, voxel=0.02)
-            tr = vofabrik.plan(scene, sensor=sensor)
-            rep = vofabrik.check(scene, tr, sensor=sensor)
-            bad = [v for v in rep.violations if v.kind is not ViolationKind.GOAL]
-            rows.append(
-                f"| {frac} | {d:+.2f} | {tr.goals[0].status.value} | {len(tr.steps)} | "
-                f"{len(bad)} | {rep.min_obstacle_clearance:.4f} |"
-            )
+            cells = [f"{frac}", f"{d:+.2f}"]
+            for fallback in (False, True):
+                tr = vofabrik.plan(scene, sensor=sensor, fallback=fallback)
+                rep = vofabrik.check(scene, tr, sensor=sensor)
+                bad = [v for v in rep.violations if v.kind is not ViolationKind.GOAL]
+                g = tr.goals[0]
+                label = f"{g.status.value} ({g.method.value})" if fallback else g.status.value
+                cells += [label, f"{len(tr.steps)}", f"{len(bad)}"]
+                cells.append(f"{rep.min_obstacle_clearance:.4f}")
+            rows.append("| " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
 

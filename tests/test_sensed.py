@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import vofabrik
+from vofabrik import GoalMethod, GoalStatus
 from vofabrik.geometry.cover import voxel_spheres
 from vofabrik.geometry.voxel import occupied_voxels
 from vofabrik.scene import Scene
@@ -262,6 +263,29 @@ def test_ignoring_the_updates_would_collide(sensed_run):
     kinds = {v.kind for v in report.violations}
     assert ViolationKind.COLLISION in kinds  # the straight path runs through the landed blob
     assert ViolationKind.SENSOR in kinds  # and the record shows the frames it did not use
+
+
+def test_the_fallback_gets_round_a_sensed_ball_that_stalls_the_local_planner():
+    """The same ball landing 0.3 of the way along the path, 4 cm to the other side: the local
+    steps stall in front of it; the global fallback's tip path, planned through the spheres of
+    the frame in effect (the sensed ones), takes the tip round, checked against every frame."""
+    tip, goal = np.array([2.85, 0.0, 0.0]), np.array([2.4, 0.6, 0.0])
+    spot = tip + 0.3 * (goal - tip) + 0.04 * np.array([0.8, 0.6, 0.0])
+
+    def ball(t: float) -> np.ndarray:
+        return BLOB + spot + [0.0, 0.0, max(0.0, 0.3 - 0.5 * t)]
+
+    scene = free_scene()
+    local = vofabrik.plan(scene, sensor=Sensor.from_callable(ball, 10.0, voxel=0.02))
+    assert local.goals[0].status is GoalStatus.BLOCKED
+    sensor = Sensor.from_callable(ball, 10.0, voxel=0.02)
+    traj = vofabrik.plan(scene, sensor=sensor, fallback=True)
+    g = traj.goals[0]
+    assert g.status is GoalStatus.REACHED and g.method is GoalMethod.FALLBACK
+    assert [p["status"] for p in traj.meta["fallback"]["tip_paths"]] == ["found"]
+    report = vofabrik.check(scene, traj, sensor=sensor)
+    assert report.ok, report.summary()
+    assert report.min_obstacle_clearance >= scene.margin
 
 
 def test_plan_is_deterministic(sensed_run):
