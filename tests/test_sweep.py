@@ -359,8 +359,6 @@ def ray_head(request):
     workers). It is stopped through its own process (SIGTERM: it ends what it started), then
     any process left in its session is killed by id; never ``ray stop``, which would end every
     Ray process on the machine. If pytest itself is killed, ``ray start`` gets SIGTERM too.
-    The runtime-env agent gets a fixed free port: with its default (0) the client server cannot
-    start a session for a client (Ray 2.61: "SpecificServer startup failed").
     """
     ray = pytest.importorskip("ray")
     if request.param == "client":
@@ -377,8 +375,7 @@ def ray_head(request):
     head = subprocess.Popen(
         [str(exe), "start", "--head", "--block", f"--port={port}", "--num-cpus=1",
          "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={tmp}",
-         f"--dashboard-agent-listen-port={free_port()}", f"--ray-client-server-port={client_port}",
-         f"--runtime-env-agent-port={free_port()}"],
+         f"--dashboard-agent-listen-port={free_port()}", f"--ray-client-server-port={client_port}"],
         cwd=tmp, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
         preexec_fn=_stop_with_parent,
     )  # fmt: skip
