@@ -386,6 +386,15 @@ def ray_head(request):
                 pytest.fail(f"ray start failed:\n{(tmp / 'head.log').read_text()[-3000:]}")
             time.sleep(0.1)
         if request.param == "client":
+            # the client server starts after the node's address file is written: wait for it
+            while True:
+                try:
+                    socket.create_connection(("127.0.0.1", client_port), timeout=1.0).close()
+                    break
+                except OSError:
+                    if head.poll() is not None or time.monotonic() > deadline:
+                        pytest.fail(f"no client server:\n{(tmp / 'head.log').read_text()[-3000:]}")
+                    time.sleep(0.1)
             yield f"ray://127.0.0.1:{client_port}"
         else:
             yield f"127.0.0.1:{port}"
