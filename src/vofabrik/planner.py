@@ -1014,6 +1014,29 @@ def _oriented_record(
     )
 
 
+def _tip_detour(
+    run: _Run,
+    gi: int,
+    q: np.ndarray,
+    goal: np.ndarray,
+    t: float,
+    rrt: fallback_.RRT,
+    sensing: _Sensing | None,
+    tip_paths: list[dict],
+) -> fallback_.Detour | str:
+    """The global fallback's tip path from ``q`` at ``t`` to the tip position ``goal`` (goal
+    ``gi``), its summary appended to ``tip_paths``: a :class:`~vofabrik.fallback.Detour` to
+    follow, or the reason it failed (``"fallback: ..."``)."""
+    now = None  # with a sensor: the run's spheres, the sensed ones too
+    if sensing is not None:
+        now = (run.arr.centers + t * run.arr.velocities, run.arr.radii)
+    path = fallback_.plan_tip_path(run.scene, q, goal, t=t, rrt=rrt, spheres=now)
+    tip_paths.append({"goal": gi, "time": t, **path.summary()})
+    if path.found:
+        return fallback_.Detour(path, rrt.waypoint_tolerance)
+    return f"fallback: {path.reason}"
+
+
 def _plan_oriented(
     run: _OrientedRun,
     gi: int,
@@ -1039,6 +1062,7 @@ def _plan_oriented(
     """
     scene = run.scene
     positions, times, steps = out
+    tip_paths = [] if tip_paths is None else tip_paths
     if ended:
         return q, t, True, _oriented_record(run, spec, GoalStatus.SKIPPED, 0, q)
     status, n_steps, reason = None, 0, ""
@@ -1069,17 +1093,11 @@ def _plan_oriented(
         elif since >= STALL_STEPS:
             if rrt is not None and detours < rrt.tries and dist > scene.tolerance:
                 detours += 1
-                now = None  # with a sensor: the run's spheres, the sensed ones too
-                if sensing is not None:
-                    now = (run.arr.centers + t * run.arr.velocities, run.arr.radii)
-                path = fallback_.plan_tip_path(scene, q, spec.position, t=t, rrt=rrt, spheres=now)
-                if tip_paths is not None:
-                    tip_paths.append({"goal": gi, "time": t, **path.summary()})
-                if path.found:
-                    detour = fallback_.Detour(path, rrt.waypoint_tolerance)
-                    method, best, since = GoalMethod.FALLBACK, np.inf, 0
+                found = _tip_detour(run, gi, q, spec.position, t, rrt, sensing, tip_paths)
+                if not isinstance(found, str):
+                    detour, method, best, since = found, GoalMethod.FALLBACK, np.inf, 0
                     continue
-                reason = f"fallback: {path.reason}"
+                reason = found
             elif bridge:
                 reason = "stalled (the bridge fallback is for position goals)"
             status = GoalStatus.BLOCKED
@@ -1330,16 +1348,11 @@ def plan(
                 elif since >= STALL_STEPS:
                     if rrt is not None and detours < rrt.tries:  # a global tip path from here
                         detours += 1
-                        now = None  # with a sensor: the run's spheres, the sensed ones too
-                        if sensing is not None:
-                            now = (run.arr.centers + t * run.arr.velocities, run.arr.radii)
-                        path = fallback_.plan_tip_path(scene, q, goal, t=t, rrt=rrt, spheres=now)
-                        tip_paths.append({"goal": gi, "time": t, **path.summary()})
-                        if path.found:
-                            detour = fallback_.Detour(path, rrt.waypoint_tolerance)
-                            method, best, since = GoalMethod.FALLBACK, np.inf, 0
+                        found = _tip_detour(run, gi, q, goal, t, rrt, sensing, tip_paths)
+                        if not isinstance(found, str):
+                            detour, method, best, since = found, GoalMethod.FALLBACK, np.inf, 0
                             continue
-                        reason = f"fallback: {path.reason}"
+                        reason = found
                     if bridge_cfg is not None and sensing is not None:
                         reason = "bridge: it needs a static scene, and a sensor is attached"
                     elif bridge_cfg is not None and not bridged:  # back out, then thread in
