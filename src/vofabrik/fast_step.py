@@ -10,7 +10,8 @@ exactly that, with the same kernels on the same arrays and the same scalar arith
 planner's Python code (:meth:`vofabrik.planner._Run._solve_step`), so its result is that code's
 result, bit for bit; it only saves the interpreter's work between the kernels. Wherever the step
 leaves that path it returns :data:`LEAVE` and the planner computes the step as before, from its
-start.
+start, except the first IK try when that has been solved here: the planner takes its result
+(the same solve) instead of solving it again.
 """
 
 from __future__ import annotations
@@ -114,9 +115,12 @@ def first_try(
 
     Returns:
         ``(outcome, q_new, iterations, residual, clearance, checked, new cache?, ref_a, ref_b,
-        superset, off the line?)``: with :data:`MOVED` the step's result (status moved) and,
-        if ``warm``, whether the tip has left the line (the warm start then forgets it);
-        otherwise only the outcome counts; the cache to keep whenever a new one was made.
+        superset, off the line?, tried?, q_try, iterations_try, found_try, target)``: with
+        :data:`MOVED` the step's result (status moved); the cache to keep whenever a new one
+        was made; if ``warm``, whether the tip has left the line (the warm start then forgets
+        it). When the step leaves the usual path after its first IK try (``tried``), that try's
+        result (configuration, iterations, found?) and its tip target [m], which are the
+        planner's own first try of the step: it takes them instead of solving again.
     """
     ts, max_speed, margin, berth, tip_step, tip_gap = (
         params[0], params[1], params[2], params[3], params[4], params[5],
@@ -149,7 +153,7 @@ def first_try(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, near_d,
             ref_a, ref_b, superset, pad,
         )[0]  # fmt: skip
-    none = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, False)
+    none = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, False, False, q, 0, False, q)
     oc, orr, ov = safety.gather_spheres(near, centers, radii, velocities)
     lo = np.maximum(lower, q - rate)
     hi = np.minimum(upper, q + rate)
@@ -194,22 +198,25 @@ def first_try(
         tip_weight, rest, item_start, item_kind, item_vec, item_len, item_rho, extent, oc, orr,
         cover_start, cover_local, cover_r, inflate_ik, link_r,
     )  # fmt: skip
+    # from here on a step that leaves the usual path hands its first IK try to the planner
+    tried = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, off_line, True, q_new, it,
+             found, target)  # fmt: skip
     if not found:
-        return none
+        return tried
     new_tip = points(origins, axes, q_new)[n].copy()
     resid = norm3(new_tip - target)
     step_len = norm3(v) * ts * scale
     if norm3(new_tip - tip) > tip_step:
-        return none
+        return tried
     progress = dist - norm3(goal - new_tip)
     if progress < 0.1 * step_len and resid > 0.5 * step_len:
-        return none
+        return tried
     # the motion check against the near spheres (static), as _Run.motion decides it
     reuse = motion_check.motion_reach(
         origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, reach, need, res, near_d, True
     )[1]
     if not reuse:
-        return none
+        return tried
     # _Run.motion first checks the end alone against every near sphere (a cheap rejection);
     # its verdict is the motion check's own at the end (each capsule's list holds every sphere
     # that can come within `need` of it there), and passing it adds nothing to the figures
@@ -218,5 +225,6 @@ def first_try(
         oc, orr, ov, res, need, margin,
     )  # fmt: skip
     if not ok:
-        return none
-    return (MOVED, q_new, it, resid, d, checked, made, ref_a, ref_b, superset, off_line)
+        return tried
+    return (MOVED, q_new, it, resid, d, checked, made, ref_a, ref_b, superset, off_line, True,
+            q_new, it, found, target)  # fmt: skip

@@ -322,6 +322,9 @@ class _Run:
         self._last: tuple[np.ndarray, np.ndarray] | None = None
         self._prior: np.ndarray | None = None
         self._line: tuple[np.ndarray, tuple[np.ndarray, np.ndarray, float]] | None = None
+        #: a compiled step's first IK try when the step then left the usual path (see
+        #: :meth:`fast`): (tip target, the IK's result)
+        self._first_try: tuple[np.ndarray, tuple] | None = None
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         r = self.robot
@@ -744,6 +747,10 @@ class _Run:
         if out[6]:  # a new superset: kept as step_near would keep it
             self._near_cache = _NearCache(a, out[7], out[8], out[9])
         if out[0] != fast_step.MOVED:
+            if out[11]:  # its first IK try, the Python path's own first try: not solved again
+                self._first_try = (out[15], (out[12], out[13], None, out[14]))
+                if out[10]:
+                    self._line = None  # as the try's warm start would have forgotten it
             return None  # (after a direct query step_near still sees direct_near: no superset)
         if direct:
             self._direct_arr = a
@@ -753,9 +760,11 @@ class _Run:
 
     def _solve_step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """The work of :meth:`_step`."""
+        self._first_try = None
         out = self.fast(q, goal, t)
         if out is not None:
             return out
+        known, self._first_try = self._first_try, None
         near = self.step_near(q, t)
         st = self.setup(q, t, near)
         tip = st.points[-1]
@@ -769,7 +778,10 @@ class _Run:
         )
         for n_try, (v, scale, w, k) in enumerate(tries):
             target = tip + v * self.ts * scale
-            q_new, it, _, found = self.ik(st, target, tip_weight=w, relax=k)
+            if n_try == 0 and known is not None and np.array_equal(known[0], target):
+                q_new, it, _, found = known[1]  # the compiled step's try, the same solve
+            else:
+                q_new, it, _, found = self.ik(st, target, tip_weight=w, relax=k)
             iters += int(it)
             if not found:
                 continue
