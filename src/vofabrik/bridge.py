@@ -171,20 +171,36 @@ def _with_start(run: _Run, q: np.ndarray):
 
 
 class _Tree:
-    """A joint-space tree: nodes and parents, grown by a fixed-length steer."""
+    """A joint-space tree: nodes (rows of a growing array) and parents, grown by a fixed-length
+    steer."""
 
     def __init__(self, root: np.ndarray) -> None:
-        self.nodes = [root]
+        self._q = np.empty((64, root.shape[0]))
+        self._q[0] = root
+        self.size = 1
         self.parent = [-1]
 
+    def node(self, i: int) -> np.ndarray:
+        return self._q[i]
+
+    def add(self, q: np.ndarray, parent: int) -> int:
+        """Append ``q`` as a child of node ``parent``; its index."""
+        if self.size == self._q.shape[0]:
+            self._q = np.concatenate([self._q, np.empty_like(self._q)])
+        self._q[self.size] = q
+        self.parent.append(parent)
+        self.size += 1
+        return self.size - 1
+
     def nearest(self, q: np.ndarray) -> int:
-        d = np.abs(np.asarray(self.nodes) - q).max(axis=1)
+        """The node closest to ``q`` in the largest joint difference (the first of ties)."""
+        d = np.abs(self._q[: self.size] - q).max(axis=1)
         return int(np.argmin(d))
 
     def branch(self, i: int) -> list[np.ndarray]:
         out = []
         while i >= 0:
-            out.append(self.nodes[i])
+            out.append(self._q[i].copy())
             i = self.parent[i]
         return out
 
@@ -196,14 +212,13 @@ def _edge_ok(run: _Run, a: np.ndarray, b: np.ndarray, t: float) -> bool:
 def _extend(run: _Run, tree: _Tree, q: np.ndarray, step: float, t: float) -> tuple[int, bool]:
     """Grow ``tree`` one edge towards ``q``: (new node or -1, whether it is ``q``)."""
     i = tree.nearest(q)
-    d = q - tree.nodes[i]
+    near = tree.node(i)
+    d = q - near
     m = float(np.abs(d).max())
-    new = q.copy() if m <= step else tree.nodes[i] + d * (step / m)
-    if not _edge_ok(run, tree.nodes[i], new, t):
+    new = q.copy() if m <= step else near + d * (step / m)
+    if not _edge_ok(run, near, new, t):
         return -1, False
-    tree.nodes.append(new)
-    tree.parent.append(i)
-    return len(tree.nodes) - 1, m <= step
+    return tree.add(new, i), m <= step
 
 
 def connect(
@@ -225,7 +240,7 @@ def connect(
         if k >= 0:
             j, reached = -1, False
             while not reached:  # connect the other tree towards the new node
-                j, reached = _extend(run, tb, ta.nodes[k], settings.step, t)
+                j, reached = _extend(run, tb, ta.node(k), settings.step, t)
                 if j < 0:
                     break
             if reached:
