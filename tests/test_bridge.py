@@ -129,3 +129,48 @@ def test_scene_file_takes_fallback_bridge_and_names_a_bad_value():
     assert scene_from_dict(data).fallback == "bridge"
     with pytest.raises(SceneFileError, match="fallback"):
         scene_from_dict({**data, "fallback": "teleport"})
+
+
+def test_a_shorter_joint_space_search_is_the_start_of_a_longer_one():
+    """The search's generator is seeded, so one with fewer samples stops where one with more
+    would go on: the bridge's short first round (``probe``) finds exactly the path the full
+    search finds whenever it finds one."""
+    scene = _scene()
+    run = _Run(scene, RESOLUTION)
+    qa, qb = _ends(scene.robot)
+    settings = bridge.BridgeSettings()
+    full = bridge.connect(run, qa, qb, 0.0, settings)
+    assert full is not None
+    need = next(m for m in range(1, 200) if bridge.connect(run, qa, qb, 0.0, settings, m))
+    assert need > 1  # (else the comparison below proves little)
+    assert bridge.connect(run, qa, qb, 0.0, settings, need - 1) is None
+    short = bridge.connect(run, qa, qb, 0.0, settings, need)
+    assert short is not None and len(short) == len(full)
+    assert all(np.array_equal(a, b) for a, b in zip(short, full))
+
+
+@pytest.mark.parametrize(
+    ("probe", "rounds"), [(1000, (1000, 10000)), (0, (10000,)), (10000, (10000,))]
+)
+def test_the_bridge_probes_every_retreat_point_before_the_full_search(probe, rounds, monkeypatch):
+    """With ``probe`` samples each retreat point is tried in turn (the backward plan walked
+    to it once), then each again with the full budget, in the same order; when none connects
+    the status says so."""
+    scene = _scene()
+    run = _Run(scene, RESOLUTION)
+    calls = []
+
+    def no_connection(run_, a, b, t, settings, samples=None):
+        calls.append((samples, b.copy()))
+        return None
+
+    monkeypatch.setattr(bridge, "connect", no_connection)
+    retreat = [np.array([0.9, -0.3, 0.0]), np.array([0.7, -0.5, 0.0])]
+    settings = bridge.BridgeSettings(probe=probe)
+    res = bridge.plan_bridge(run, np.zeros(8), np.array([1.0, 0.2, 0.0]), 0.0, retreat, settings)
+    assert res.status is bridge.BridgeStatus.NO_CONNECTION
+    assert [s for s, _ in calls] == [s for s in rounds for _ in range(3)]
+    ends = [b for _, b in calls[:3]]
+    assert all(np.array_equal(b, e) for (_, b), e in zip(calls, ends * len(rounds)))
+    # each retreat point's backward plan goes on from the last one's end
+    assert not np.array_equal(ends[0], ends[1]) and not np.array_equal(ends[1], ends[2])

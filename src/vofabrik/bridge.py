@@ -67,13 +67,24 @@ class BridgeSettings:
         seed: Seed of the joint-space search's generator.
         step: Largest joint change of a tree edge [rad].
         iterations: Samples of the joint-space search.
+        probe: Samples of a first, shorter search towards each point the backward plan
+            retreats to, in turn; only when none of them connects does each get
+            ``iterations``, in the same order (a point farther from the passage often
+            connects at once where a nearer one takes the whole budget and fails).
         max_steps: Planner steps of each of the two sub-plans (to the goal, backwards).
     """
 
     seed: int = 0
     step: float = 0.12
     iterations: int = 10000
+    probe: int = 1000
     max_steps: int = 400
+
+    def budgets(self) -> tuple[int, ...]:
+        """The joint-space search's samples per retreat point, round by round."""
+        if 0 < self.probe < self.iterations:
+            return (self.probe, self.iterations)
+        return (self.iterations,)
 
 
 @dataclass(frozen=True)
@@ -222,11 +233,18 @@ def _extend(run: _Run, tree: _Tree, q: np.ndarray, step: float, t: float) -> tup
 
 
 def connect(
-    run: _Run, a: np.ndarray, b: np.ndarray, t: float, settings: BridgeSettings
+    run: _Run,
+    a: np.ndarray,
+    b: np.ndarray,
+    t: float,
+    settings: BridgeSettings,
+    samples: int | None = None,
 ) -> list[np.ndarray] | None:
     """A joint-space path from ``a`` to ``b`` whose edges pass the motion check, or None.
 
-    RRT-Connect with samples uniform within the joint limits (seeded), then a greedy shortcut.
+    RRT-Connect with ``samples`` (default ``settings.iterations``) samples uniform within the
+    joint limits (seeded: a search with fewer samples is the start of one with more), then a
+    greedy shortcut.
     """
     robot = run.robot
     lo = np.where(np.isfinite(robot.lower), robot.lower, -math.pi)
@@ -235,7 +253,7 @@ def connect(
     ta, tb = _Tree(np.array(a, dtype=np.float64)), _Tree(np.array(b, dtype=np.float64))
     swapped = False
     path = None
-    for _ in range(settings.iterations):
+    for _ in range(settings.iterations if samples is None else samples):
         k, _ = _extend(run, ta, rng.uniform(lo, hi), settings.step, t)
         if k >= 0:
             j, reached = -1, False
@@ -329,17 +347,28 @@ def plan_bridge(
         return _failed(BridgeStatus.NO_GOAL_CONFIGURATION, "no home leads to the goal", n)
     # 2. backwards from there towards the stuck tip, then on towards each of ``retreat``,
     # keeping the slack spread; 3. after each, try to connect the stuck configuration to the
-    # end of the backward plan through joint space (farther from the passage is easier)
+    # end of the backward plan through joint space (farther from the passage is easier): a
+    # short search at each in turn first, then the full one (BridgeSettings.probe)
     back_run = _Run(run.scene, run.res, relieve=True)
     back = [there]
-    link = None
-    for target in [run.tip(q), *retreat]:
-        back += walk(back_run, back[-1], np.asarray(target, float), t, settings.max_steps)[1:]
-        link = connect(run, q, back[-1], t, settings)
+    ends: list[int] = []  # where the backward plan reached each retreat point: back[:end]
+    targets = [run.tip(q), *retreat]
+    link, end = None, 0
+    for samples in settings.budgets():
+        for k, target in enumerate(targets):
+            if k == len(ends):
+                point = np.asarray(target, float)
+                back += walk(back_run, back[-1], point, t, settings.max_steps)[1:]
+                ends.append(len(back))
+            end = ends[k]
+            link = connect(run, q, back[end - 1], t, settings, samples)
+            if link is not None:
+                break
         if link is not None:
             break
     if link is None:
         return _failed(BridgeStatus.NO_CONNECTION, "the joint-space search did not connect", n)
+    back = back[:end]
     steps = _retime(run, link) + back[::-1][1:]
     # 4. every step checked again, at its own time
     clear, checked = [], []
