@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import vofabrik
 from vofabrik import cli, sweep
 from vofabrik.sweep import RunStatus, SweepFileError
 from vofabrik.sweep.table import Journal
@@ -135,6 +136,22 @@ def test_run_ids_depend_on_the_inputs_not_the_order(folder):
         ("scenes: [base.yaml]\ngrid: {x: 2.6, y: 0, z: 0}\n", "grid"),
         ("scene: cavity-nowhere\n", "scene"),
         ("[1, 2]\n", "(top level)"),
+        ("scene: base.yaml\ngrid: {x: 2.6, y: 0, z: 0, direction: [0, 0, 0]}\n", "grid.direction"),
+        ("scene: base.yaml\ngrid: {x: 2.6, y: 0, z: 0, direction: [1, 0]}\n", "grid.direction"),
+        (
+            "scene: base.yaml\ngrid: {x: 2.6, y: 0, z: 0, angle_tolerance: 0.1}\n",
+            "grid.angle_tolerance",
+        ),
+        (
+            "scene: base.yaml\n"
+            "grid: {x: 2.6, y: 0, z: 0, direction: [1, 0, 0], angle_tolerance: 4}\n",
+            "grid.angle_tolerance",
+        ),
+        (
+            "scene: base.yaml\n"
+            "grid: {x: 2.6, y: 0, z: 0, direction: [1, 0, 0], angle_tolerance: 0}\n",
+            "grid.angle_tolerance",
+        ),
     ],
 )
 def test_bad_sweep_files_name_the_field(folder, text, field):
@@ -153,6 +170,73 @@ def test_overrides_reach_the_runs_scene(folder):
     assert scene.max_speed == 0.2 and scene.margin == 0.02
     assert scene.start[1] == 0.1 and np.all(scene.start[2:] == 0.0)
     assert scene.goals.tolist() == [[2.6, 0.0, 0.0]]
+
+
+def test_position_runs_keep_the_run_ids_older_tables_hold():
+    """Run ids written by earlier versions (before grids took a direction) still match, so a
+    table from then resumes: the ids of these runs as the sweep code of 8317df9 made them."""
+    grid = {"scene": "cavity-extended", "grid": {"x": [2.6, 2.7], "y": 0, "z": 0.1},
+            "overrides": {"max_steps": 150}}  # fmt: skip
+    assert [r.run_id for r in sweep.sweep_from_dict(grid).runs] == [
+        "f459978a9b57843a",
+        "d9249955b30f8012",
+    ]
+    sets = {"scene": "cavity-extended", "goal_sets": [[[2.6, 0, 0]]]}
+    assert [r.run_id for r in sweep.sweep_from_dict(sets).runs] == ["378b2161a3d168ef"]
+    aimed = sweep.sweep_from_dict({**grid, "grid": {**grid["grid"], "direction": [1, 0, 0]}})
+    assert aimed.runs[0].run_id not in ("f459978a9b57843a", "d9249955b30f8012")
+
+
+def test_a_grid_with_a_direction_plans_direction_goals_and_reports_the_angle(folder, tmp_path):
+    """``grid.direction``: every target is a direction goal (the ``via`` goals stay positions);
+    the row has the direction and the tip's final angle error, the same as planning that scene
+    directly; ``ok`` only when the angle is within the tolerance too."""
+    write(
+        folder,
+        "aim.yaml",
+        "scene: base.yaml\ngrid: {via: [[2.7, 0, 0]], x: 2.6, y: [0.0, 0.1], z: 0,\n"
+        "  direction: [2, 0, 0], angle_tolerance: 0.1}\noverrides: {max_speed: 0.2}\n",
+    )
+    s = sweep.load_sweep(folder / "aim.yaml")
+    assert [r.aim for r in s.runs] == [((1.0, 0.0, 0.0), 0.1)] * 2
+    spec = s.runs[0]
+    scene = sweep.scene_for(spec)
+    assert scene.goal(0) is None  # the via goal
+    goal = scene.goal(1)
+    assert goal is not None and goal.direction.tolist() == [1.0, 0.0, 0.0]
+    assert goal.angle_tolerance == 0.1 and goal.position.tolist() == [2.6, 0.0, 0.0]
+    result = sweep.run(folder / "aim.yaml", tmp_path / "aim.csv", workers=1, quiet=True)
+    for spec, row in zip(s.runs, result.rows):
+        direct = vofabrik.plan(sweep.scene_for(spec))
+        assert row.direction == "[1.0, 0.0, 0.0]"
+        assert row.angle_error_rad == direct.goals[-1].angle_error
+        assert row.ok == direct.all_reached
+        assert row.ok == (row.angle_error_rad <= 0.1 and row.reached == 2)
+    assert any(r.ok for r in result.rows)  # (else the comparison above proves little)
+    again = sweep.read_table(tmp_path / "aim.csv")
+    assert fixed(again) == fixed(result.rows)
+
+
+def test_a_table_written_before_the_direction_columns_still_resumes(folder, serial, tmp_path):
+    """A CSV without the ``direction`` and ``angle_error_rad`` columns (as written before they
+    existed) reads with them empty, and a sweep over it plans nothing again."""
+    import csv
+
+    new = tmp_path / "old.csv"
+    with open(folder / "serial.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    keep = [c for c in rows[0] if c not in ("direction", "angle_error_rad")]
+    assert len(keep) == len(rows[0]) - 2
+    with open(new, "w", newline="") as f:
+        w = csv.DictWriter(f, keep, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    old = sweep.read_table(new)
+    assert [r.direction for r in old] == [""] * len(rows)
+    assert all(math.isnan(r.angle_error_rad) for r in old)
+    again = sweep.run(folder / "grid.yaml", new, workers=1, quiet=True)
+    assert (again.ran, again.resumed) == (0, len(rows))
+    assert fixed(again.rows) == fixed(serial.rows)
 
 
 # ---- runs and the table ------------------------------------------------------------------------

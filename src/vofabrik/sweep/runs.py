@@ -62,11 +62,15 @@ def scene_for(spec: RunSpec) -> Scene:
         SceneChangedError: the scene file differs from the one the run id was made from.
     """
     base = _base(spec.scene_ref, spec.content)
-    return apply(base, spec.goals, dict(spec.overrides), spec.source)
+    return apply(base, spec.goals, dict(spec.overrides), spec.source, spec.aim)
 
 
 def _goals_json(goals: np.ndarray | list) -> str:
     return json.dumps([[float(v) for v in g] for g in goals])
+
+
+def _direction_json(spec: RunSpec) -> str:
+    return "" if spec.aim is None else json.dumps(list(spec.aim[0]))
 
 
 def _error_row(spec: RunSpec, message: str, wall: float) -> RunRow:
@@ -94,6 +98,7 @@ def _error_row(spec: RunSpec, message: str, wall: float) -> RunRow:
         check_clearance_m=nan,
         error=message,
         wall_s=wall,
+        direction=_direction_json(spec),
     )
 
 
@@ -119,6 +124,7 @@ def row_for(spec: RunSpec, scene: Scene, traj: Trajectory, wall_start: float) ->
     else:
         status = RunStatus.NOT_REACHED
     last = scene.goals[-1]
+    angle = traj.goals[-1].angle_error
     return RunRow(
         index=spec.index,
         run_id=spec.run_id,
@@ -140,6 +146,8 @@ def row_for(spec: RunSpec, scene: Scene, traj: Trajectory, wall_start: float) ->
         check_clearance_m=float(check_clearance),
         error="",
         wall_s=time.perf_counter() - wall_start,
+        direction=_direction_json(spec),
+        angle_error_rad=math.nan if angle is None else float(angle),
     )
 
 

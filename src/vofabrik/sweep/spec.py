@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 
 from vofabrik.errors import InvalidInputError, JointLimitError
+from vofabrik.goal import ANGLE_TOLERANCE, Goal, unit_direction
 from vofabrik.scene.file import BUILTIN_SCENES, SceneFileError, _Reader, _start, load_scene
 from vofabrik.scene.scene import Scene, validate_start
 
@@ -53,6 +54,8 @@ class RunSpec:
         content: What the run id hashed of the scene: ``"builtin:NAME"``, or ``"sha256:HEX"`` of
             the scene file's bytes when the sweep file was read. A worker checks the file it
             loads against it (see :func:`vofabrik.sweep.runs.scene_for`); empty: not checked.
+        aim: The last goal's tip direction (a unit 3-vector) and angle tolerance [rad], from
+            a grid's ``direction``; None for a position goal.
     """
 
     index: int
@@ -64,6 +67,7 @@ class RunSpec:
     check: bool
     source: str = "<dict>"
     content: str = ""
+    aim: tuple[tuple[float, float, float], float] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,22 +105,29 @@ def content_key(ref: str) -> str:
 
 
 def run_id(
-    scene: str, ref: str, goals: Any, overrides: Any, check: bool, content: str | None = None
+    scene: str,
+    ref: str,
+    goals: Any,
+    overrides: Any,
+    check: bool,
+    content: str | None = None,
+    aim: Any = None,
 ) -> str:
-    """A stable 16-hex-digit key of a run's inputs (scene name and content, goals, overrides).
+    """A stable 16-hex-digit key of a run's inputs (scene name and content, goals, overrides,
+    and the last goal's direction if it has one: a run without keeps the id it always had).
 
     ``content`` is :func:`content_key` of ``ref``, computed here if not given.
     """
-    text = json.dumps(
-        {
-            "scene": scene,
-            "content": content_key(ref) if content is None else content,
-            "goals": goals,
-            "overrides": overrides,
-            "check": check,
-        },
-        sort_keys=True,
-    )
+    key = {
+        "scene": scene,
+        "content": content_key(ref) if content is None else content,
+        "goals": goals,
+        "overrides": overrides,
+        "check": check,
+    }
+    if aim is not None:
+        key["aim"] = [list(aim[0]), aim[1]]
+    text = json.dumps(key, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -155,11 +166,29 @@ def _axis(r: _SweepReader, field: str, value: object) -> tuple[float, ...]:
     return tuple(round(lo + k * step, 12) for k in range(n))
 
 
+def _aim(r: _SweepReader, value: dict) -> tuple[tuple[float, float, float], float] | None:
+    """A grid's ``direction`` (normalised) and ``angle_tolerance`` [rad], or None."""
+    tol = value.get("angle_tolerance")
+    if tol is not None:
+        tol = r.number("grid.angle_tolerance", tol, minimum=0.0, strict=True)
+        if tol > math.pi:
+            raise r.fail("grid.angle_tolerance", tol, "must be at most pi")
+    if "direction" not in value:
+        if tol is not None:
+            raise r.fail("grid.angle_tolerance", tol, "needs a direction")
+        return None
+    try:
+        d = unit_direction(r.vector("grid.direction", value["direction"]), "grid.direction")
+    except InvalidInputError as exc:
+        raise r.fail("grid.direction", value["direction"], str(exc).split(": ", 1)[-1]) from None
+    return (float(d[0]), float(d[1]), float(d[2])), ANGLE_TOLERANCE if tol is None else tol
+
+
 def _grid(r: _SweepReader, value: object) -> list[list[list[float]]]:
     """The grid's targets, x slowest and z fastest, each after the ``via`` goals (if any)."""
     if not isinstance(value, dict):
         raise r.fail("grid", value, "expected a mapping with x, y and z")
-    r.keys("grid", value, {*GRID_AXES, "via"})
+    r.keys("grid", value, {*GRID_AXES, "via", "direction", "angle_tolerance"})
     via: list[list[float]] = []
     if "via" in value:
         if not isinstance(value["via"], list):
@@ -217,8 +246,16 @@ def _overrides(r: _SweepReader, value: object) -> dict[str, Any]:
     return out
 
 
-def apply(scene: Scene, goals: Any, overrides: dict[str, Any], source: str = "<dict>") -> Scene:
-    """``scene`` with the run's goals and overrides; raises :class:`SweepFileError` naming them."""
+def apply(
+    scene: Scene,
+    goals: Any,
+    overrides: dict[str, Any],
+    source: str = "<dict>",
+    aim: tuple[tuple[float, float, float], float] | None = None,
+) -> Scene:
+    """``scene`` with the run's goals (the last with the direction ``aim``, if given; the base
+    scene's own goal directions are dropped with its goals) and overrides; raises
+    :class:`SweepFileError` naming them."""
     r = _SweepReader(source, None)
     changes: dict[str, Any] = {k: v for k, v in overrides.items() if k != "start"}
     if "start" in overrides:
@@ -233,6 +270,10 @@ def apply(scene: Scene, goals: Any, overrides: dict[str, Any], source: str = "<d
             changes["start"] = q
     if goals is not None:
         changes["goals"] = np.array(goals, dtype=np.float64)
+        changes["orientations"] = ()
+        if aim is not None:
+            last = Goal.pointing(changes["goals"][-1], aim[0], angle_tolerance=aim[1])
+            changes["orientations"] = (None,) * (len(goals) - 1) + (last,)
     if not changes:
         return scene
     try:
@@ -261,6 +302,7 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
     name = data.get("name", Path(source).stem if source != "<dict>" else "sweep")
     if not isinstance(name, str):
         raise r.fail("name", name, "expected a string")
+    aim = None
     if ("scenes" in data) == ("scene" in data):
         raise r.fail("(top level)", sorted(data), "give exactly one of scene and scenes")
     if "scenes" in data:
@@ -278,6 +320,7 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
         apply(load_scene(ref), None, overrides, source)  # a bad base scene fails the file
         if "grid" in data:
             goal_lists: list[Any] = _grid(r, data["grid"])
+            aim = _aim(r, data["grid"])
         elif "goal_sets" in data:
             goal_lists = _goal_sets(r, data["goal_sets"])
         else:
@@ -291,13 +334,13 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
         if ref not in contents:
             contents[ref] = content_key(ref)
         content = contents[ref]
-        rid = run_id(scene, ref, goals, plain, check, content)
+        rid = run_id(scene, ref, goals, plain, check, content, aim)
         if rid in seen:
             field = f"scenes[{i}]" if "scenes" in data else f"goal_sets[{i}]"
             raise r.fail(field, scene, f"the same run as entry {seen[rid]}")
         seen[rid] = i
         g = None if goals is None else tuple(tuple(float(v) for v in p) for p in goals)
-        runs.append(RunSpec(i, rid, scene, ref, g, tuple(plain), check, source, content))
+        runs.append(RunSpec(i, rid, scene, ref, g, tuple(plain), check, source, content, aim))
     return Sweep(name, tuple(runs), check)
 
 

@@ -51,6 +51,9 @@ class RunRow:
         check_clearance_m: Smallest FCL distance to obstacles or between links [m].
         error: The bad-input message of an ``error`` run, else empty.
         wall_s: Wall time of the run, check included [s] (varies between runs).
+        direction: The last goal's tip direction as JSON (``[dx, dy, dz]``, a grid's
+            ``direction``), or empty for a position goal.
+        angle_error_rad: The tip's final angle to that direction [rad]; NaN without one.
     """
 
     index: int
@@ -73,6 +76,8 @@ class RunRow:
     check_clearance_m: float
     error: str
     wall_s: float
+    direction: str = ""
+    angle_error_rad: float = math.nan
 
     @property
     def run_status(self) -> RunStatus:
@@ -85,17 +90,20 @@ class RunRow:
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<dict>") -> RunRow:
         """A row from a mapping of column names to values (strings are converted)."""
-        missing = [c for c in COLUMNS if c not in data]
+        missing = [c for c in COLUMNS if c not in data and c not in OPTIONAL_COLUMNS]
         if missing:
             raise ResultsFileError(source, f"missing column {missing[0]!r}")
         try:
-            return cls(**{c: _convert(TYPES[c], data[c]) for c in COLUMNS})
+            return cls(**{c: _convert(TYPES[c], data[c]) for c in COLUMNS if c in data})
         except (TypeError, ValueError) as exc:
             raise ResultsFileError(source, f"bad value: {exc}") from None
 
 
 #: Columns whose values vary from one execution of the same run to the next (timings).
 TIMING_COLUMNS = ("time_median_ms", "time_p95_ms", "wall_s")
+#: Columns added after the first tables were written: a table without them still reads (its
+#: runs had position goals only).
+OPTIONAL_COLUMNS = ("direction", "angle_error_rad")
 COLUMNS = tuple(f.name for f in fields(RunRow))
 TYPES = {f.name: {"int": int, "float": float, "str": str}[str(f.type)] for f in fields(RunRow)}
 
