@@ -217,6 +217,17 @@ def test_a_grid_with_a_direction_plans_direction_goals_and_reports_the_angle(fol
     assert fixed(again) == fixed(result.rows)
 
 
+def test_a_grid_over_a_scene_with_goal_directions_drops_them_with_its_goals():
+    """The base scene's goals are not used, nor their directions: a grid without a direction
+    plans position goals (before, the base's two directions met the run's one goal and the run
+    was refused)."""
+    base = Path(__file__).parents[1] / "examples" / "look_down.yaml"
+    assert any(vofabrik.load_scene(base).orientations)
+    s = sweep.sweep_from_dict({"scene": str(base), "grid": {"x": 2.5, "y": 0, "z": 0}})
+    scene = sweep.scene_for(s.runs[0])
+    assert scene.orientations == () and scene.goals.tolist() == [[2.5, 0.0, 0.0]]
+
+
 def test_a_table_written_before_the_direction_columns_still_resumes(folder, serial, tmp_path):
     """A CSV without the ``direction`` and ``angle_error_rad`` columns (as written before they
     existed) reads with them empty, and a sweep over it plans nothing again."""
