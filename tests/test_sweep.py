@@ -663,3 +663,6 @@ def test_the_example_maps_load_as_documented():
     assert len(direct.runs) == len(via.runs) == 27 and direct.check and via.check
     assert direct.runs[0].goals == ((1.8, -0.3, -0.3),)
     assert via.runs[-1].goals == ((2.3, 0.0, 0.0), (2.6, 0.3, 0.3))
+    aimed = sweep.load_sweep(root / "cavity_look_along.yaml")
+    assert len(aimed.runs) == 9 and aimed.check
+    assert {r.aim for r in aimed.runs} == {((1.0, 0.0, 0.0), 0.1)}
