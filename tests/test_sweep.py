@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -198,7 +199,7 @@ def test_a_grid_with_a_direction_plans_direction_goals_and_reports_the_angle(fol
         "  direction: [2, 0, 0], angle_tolerance: 0.1}\noverrides: {max_speed: 0.2}\n",
     )
     s = sweep.load_sweep(folder / "aim.yaml")
-    assert [r.aim for r in s.runs] == [((1.0, 0.0, 0.0), 0.1)] * 2
+    assert [r.aims for r in s.runs] == [(None, ("direction", (1.0, 0.0, 0.0), 0.1))] * 2
     spec = s.runs[0]
     scene = sweep.scene_for(spec)
     assert scene.goal(0) is None  # the via goal
@@ -208,13 +209,60 @@ def test_a_grid_with_a_direction_plans_direction_goals_and_reports_the_angle(fol
     result = sweep.run(folder / "aim.yaml", tmp_path / "aim.csv", workers=1, quiet=True)
     for spec, row in zip(s.runs, result.rows):
         direct = vofabrik.plan(sweep.scene_for(spec))
-        assert row.direction == "[1.0, 0.0, 0.0]"
+        assert json.loads(row.aim) == {"direction": [1.0, 0.0, 0.0], "angle_tolerance": 0.1}
         assert row.angle_error_rad == direct.goals[-1].angle_error
         assert row.ok == direct.all_reached
         assert row.ok == (row.angle_error_rad <= 0.1 and row.reached == 2)
     assert any(r.ok for r in result.rows)  # (else the comparison above proves little)
     again = sweep.read_table(tmp_path / "aim.csv")
     assert fixed(again) == fixed(result.rows)
+
+
+def test_goal_sets_take_goals_with_a_direction_or_an_orientation_as_scene_files_do(folder):
+    """A goal set's goal may be a mapping as in a scene file (``position`` with ``direction``,
+    ``orientation`` or ``rpy`` and ``angle_tolerance``); each run's scene has those goals, the
+    row the last one's aim; a bad one names its field in the sweep file."""
+    write(
+        folder,
+        "sets.yaml",
+        "scene: base.yaml\ngoal_sets:\n"
+        "  - [[2.6, 0, 0]]\n"
+        "  - [[2.7, 0, 0], {position: [2.6, 0, 0], direction: [0, 0, -2], angle_tolerance: 0.2}]\n"
+        "  - [{position: [2.6, 0, 0], orientation: [1, 0, 0, 0]}, [2.7, 0, 0]]\n",
+    )
+    s = sweep.load_sweep(folder / "sets.yaml")
+    assert [r.goals for r in s.runs] == [
+        ((2.6, 0.0, 0.0),),
+        ((2.7, 0.0, 0.0), (2.6, 0.0, 0.0)),
+        ((2.6, 0.0, 0.0), (2.7, 0.0, 0.0)),
+    ]
+    assert s.runs[0].aims is None
+    assert s.runs[1].aims == (None, ("direction", (0.0, 0.0, -1.0), 0.2))
+    assert s.runs[2].aims == (("orientation", (1.0, 0.0, 0.0, 0.0), 0.05), None)
+    down = sweep.scene_for(s.runs[1]).goal(1)
+    assert down is not None and down.direction.tolist() == [0.0, 0.0, -1.0]
+    turned = sweep.scene_for(s.runs[2]).goal(0)
+    assert turned is not None and turned.orientation.tolist() == [1.0, 0.0, 0.0, 0.0]
+    assert sweep.scene_for(s.runs[2]).goal(1) is None
+    assert len({r.run_id for r in s.runs}) == 3
+    rows = [sweep.execute(r) for r in s.runs]
+    assert [r.aim for r in rows[:2]] == [
+        "",
+        '{"direction": [0.0, 0.0, -1.0], "angle_tolerance": 0.2}',
+    ]
+    assert rows[2].aim == "" and math.isnan(rows[2].angle_error_rad)
+    assert (
+        rows[1].angle_error_rad == vofabrik.plan(sweep.scene_for(s.runs[1])).goals[-1].angle_error
+    )
+    for text, field in (
+        ("[{position: [2.6, 0, 0], direction: [0, 0, 0]}]", "goal_sets[0][0].direction"),
+        ("[[2.7, 0, 0], {direction: [1, 0, 0]}]", "goal_sets[0][1].position"),
+        ("[{position: [2.6, 0, 0], angle_tolerance: 0.1}]", "goal_sets[0][0].angle_tolerance"),
+    ):
+        p = write(folder, "bad_sets.yaml", f"scene: base.yaml\ngoal_sets:\n  - {text}\n")
+        with pytest.raises(SweepFileError) as info:
+            sweep.load_sweep(p)
+        assert info.value.field == field
 
 
 def test_a_grid_over_a_scene_with_goal_directions_drops_them_with_its_goals():
@@ -229,21 +277,21 @@ def test_a_grid_over_a_scene_with_goal_directions_drops_them_with_its_goals():
 
 
 def test_a_table_written_before_the_direction_columns_still_resumes(folder, serial, tmp_path):
-    """A CSV without the ``direction`` and ``angle_error_rad`` columns (as written before they
+    """A CSV without the ``aim`` and ``angle_error_rad`` columns (as written before they
     existed) reads with them empty, and a sweep over it plans nothing again."""
     import csv
 
     new = tmp_path / "old.csv"
     with open(folder / "serial.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    keep = [c for c in rows[0] if c not in ("direction", "angle_error_rad")]
+    keep = [c for c in rows[0] if c not in ("aim", "angle_error_rad")]
     assert len(keep) == len(rows[0]) - 2
     with open(new, "w", newline="") as f:
         w = csv.DictWriter(f, keep, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
     old = sweep.read_table(new)
-    assert [r.direction for r in old] == [""] * len(rows)
+    assert [r.aim for r in old] == [""] * len(rows)
     assert all(math.isnan(r.angle_error_rad) for r in old)
     again = sweep.run(folder / "grid.yaml", new, workers=1, quiet=True)
     assert (again.ran, again.resumed) == (0, len(rows))
@@ -665,4 +713,4 @@ def test_the_example_maps_load_as_documented():
     assert via.runs[-1].goals == ((2.3, 0.0, 0.0), (2.6, 0.3, 0.3))
     aimed = sweep.load_sweep(root / "cavity_look_along.yaml")
     assert len(aimed.runs) == 9 and aimed.check
-    assert {r.aim for r in aimed.runs} == {((1.0, 0.0, 0.0), 0.1)}
+    assert {r.aims for r in aimed.runs} == {(("direction", (1.0, 0.0, 0.0), 0.1),)}

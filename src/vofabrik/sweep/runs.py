@@ -62,15 +62,19 @@ def scene_for(spec: RunSpec) -> Scene:
         SceneChangedError: the scene file differs from the one the run id was made from.
     """
     base = _base(spec.scene_ref, spec.content)
-    return apply(base, spec.goals, dict(spec.overrides), spec.source, spec.aim)
+    return apply(base, spec.goals, dict(spec.overrides), spec.source, spec.aims)
 
 
 def _goals_json(goals: np.ndarray | list) -> str:
     return json.dumps([[float(v) for v in g] for g in goals])
 
 
-def _direction_json(spec: RunSpec) -> str:
-    return "" if spec.aim is None else json.dumps(list(spec.aim[0]))
+def _aim_json(spec: RunSpec) -> str:
+    """The last goal's direction or orientation and tolerance as JSON; empty without one."""
+    aim = spec.aims[-1] if spec.aims else None
+    if aim is None:
+        return ""
+    return json.dumps({aim[0]: list(aim[1]), "angle_tolerance": aim[2]})
 
 
 def _error_row(spec: RunSpec, message: str, wall: float) -> RunRow:
@@ -98,7 +102,7 @@ def _error_row(spec: RunSpec, message: str, wall: float) -> RunRow:
         check_clearance_m=nan,
         error=message,
         wall_s=wall,
-        direction=_direction_json(spec),
+        aim=_aim_json(spec),
     )
 
 
@@ -146,7 +150,7 @@ def row_for(spec: RunSpec, scene: Scene, traj: Trajectory, wall_start: float) ->
         check_clearance_m=float(check_clearance),
         error="",
         wall_s=time.perf_counter() - wall_start,
-        direction=_direction_json(spec),
+        aim=_aim_json(spec),
         angle_error_rad=math.nan if angle is None else float(angle),
     )
 

@@ -21,7 +21,7 @@ import yaml
 
 from vofabrik.errors import InvalidInputError, JointLimitError
 from vofabrik.goal import ANGLE_TOLERANCE, Goal, unit_direction
-from vofabrik.scene.file import BUILTIN_SCENES, SceneFileError, _Reader, _start, load_scene
+from vofabrik.scene.file import BUILTIN_SCENES, SceneFileError, _goal, _Reader, _start, load_scene
 from vofabrik.scene.scene import Scene, validate_start
 
 TOP_KEYS = {"name", "scene", "scenes", "grid", "goal_sets", "overrides", "check"}
@@ -31,6 +31,9 @@ RANGE_KEYS = {"min", "max", "step", "count"}
 OVERRIDE_KEYS = {"start", "time_step", "max_speed", "tolerance", "margin", "max_steps"}
 #: More runs than this in one sweep file is refused (a typo in a step, most likely).
 MAX_RUNS = 100_000
+#: A goal's direction or orientation in a run: ``("direction", (dx, dy, dz), tolerance)`` or
+#: ``("orientation", (w, x, y, z), tolerance)``, unit vectors, the tolerance [rad].
+Aim = tuple[str, tuple[float, ...], float]
 
 
 class SweepFileError(SceneFileError):
@@ -54,8 +57,8 @@ class RunSpec:
         content: What the run id hashed of the scene: ``"builtin:NAME"``, or ``"sha256:HEX"`` of
             the scene file's bytes when the sweep file was read. A worker checks the file it
             loads against it (see :func:`vofabrik.sweep.runs.scene_for`); empty: not checked.
-        aim: The last goal's tip direction (a unit 3-vector) and angle tolerance [rad], from
-            a grid's ``direction``; None for a position goal.
+        aims: Per goal its :data:`Aim` or None (a position goal); None when every goal is a
+            position goal.
     """
 
     index: int
@@ -67,7 +70,7 @@ class RunSpec:
     check: bool
     source: str = "<dict>"
     content: str = ""
-    aim: tuple[tuple[float, float, float], float] | None = None
+    aims: tuple[Aim | None, ...] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,10 +114,11 @@ def run_id(
     overrides: Any,
     check: bool,
     content: str | None = None,
-    aim: Any = None,
+    aims: Any = None,
 ) -> str:
     """A stable 16-hex-digit key of a run's inputs (scene name and content, goals, overrides,
-    and the last goal's direction if it has one: a run without keeps the id it always had).
+    and the goals' directions or orientations if any has one: a run of position goals keeps
+    the id it always had).
 
     ``content`` is :func:`content_key` of ``ref``, computed here if not given.
     """
@@ -125,8 +129,8 @@ def run_id(
         "overrides": overrides,
         "check": check,
     }
-    if aim is not None:
-        key["aim"] = [list(aim[0]), aim[1]]
+    if aims is not None:
+        key["aims"] = [None if a is None else [a[0], list(a[1]), a[2]] for a in aims]
     text = json.dumps(key, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -166,7 +170,23 @@ def _axis(r: _SweepReader, field: str, value: object) -> tuple[float, ...]:
     return tuple(round(lo + k * step, 12) for k in range(n))
 
 
-def _aim(r: _SweepReader, value: dict) -> tuple[tuple[float, float, float], float] | None:
+def aim_of(goal: Goal) -> Aim:
+    """The :data:`Aim` of a direction or orientation goal."""
+    if goal.direction is not None:
+        return "direction", tuple(float(v) for v in goal.direction), float(goal.angle_tolerance)
+    assert goal.orientation is not None
+    return "orientation", tuple(float(v) for v in goal.orientation), float(goal.angle_tolerance)
+
+
+def goal_of(position: Any, aim: Aim) -> Goal:
+    """The goal at ``position`` [m] with ``aim``."""
+    kind, values, tol = aim
+    if kind == "direction":
+        return Goal.pointing(position, values, angle_tolerance=tol)
+    return Goal.oriented(position, values, angle_tolerance=tol)
+
+
+def _aim(r: _SweepReader, value: dict) -> Aim | None:
     """A grid's ``direction`` (normalised) and ``angle_tolerance`` [rad], or None."""
     tol = value.get("angle_tolerance")
     if tol is not None:
@@ -181,7 +201,11 @@ def _aim(r: _SweepReader, value: dict) -> tuple[tuple[float, float, float], floa
         d = unit_direction(r.vector("grid.direction", value["direction"]), "grid.direction")
     except InvalidInputError as exc:
         raise r.fail("grid.direction", value["direction"], str(exc).split(": ", 1)[-1]) from None
-    return (float(d[0]), float(d[1]), float(d[2])), ANGLE_TOLERANCE if tol is None else tol
+    return (
+        "direction",
+        (float(d[0]), float(d[1]), float(d[2])),
+        (ANGLE_TOLERANCE if tol is None else tol),
+    )
 
 
 def _grid(r: _SweepReader, value: object) -> list[list[list[float]]]:
@@ -205,15 +229,36 @@ def _grid(r: _SweepReader, value: object) -> list[list[list[float]]]:
     return [[*via, list(p)] for p in itertools.product(*axes)]
 
 
-def _goal_sets(r: _SweepReader, value: object) -> list[list[list[float]]]:
+def _set_goal(r: _SweepReader, i: int, k: int, item: object) -> tuple[list[float], Aim | None]:
+    """``goal_sets[i][k]``: ``[x, y, z]``, or a mapping as in a scene file's goals (a position
+    with a ``direction``, ``orientation`` or ``rpy`` and an ``angle_tolerance``)."""
+    field = f"goal_sets[{i}][{k}]"
+    if not isinstance(item, dict):
+        return r.vector(field, item).tolist(), None
+    try:
+        g = _goal(r, k, item)
+    except SceneFileError as exc:
+        raise r.fail(exc.field.replace(f"goals[{k}]", field, 1), exc.value, exc.reason) from None
+    if isinstance(g, Goal):
+        return g.position.tolist(), aim_of(g)
+    return g.tolist(), None
+
+
+def _goal_sets(
+    r: _SweepReader, value: object
+) -> tuple[list[list[list[float]]], list[tuple[Aim | None, ...] | None]]:
+    """The goal sets' positions, and per set its goals' aims (None: positions only)."""
     if not isinstance(value, list) or not value:
         raise r.fail("goal_sets", value, "expected a non-empty list of goal lists")
-    sets = []
+    sets, aims = [], []
     for i, gs in enumerate(value):
         if not isinstance(gs, list) or not gs:
             raise r.fail(f"goal_sets[{i}]", gs, "expected a non-empty list of [x, y, z]")
-        sets.append([r.vector(f"goal_sets[{i}][{k}]", g).tolist() for k, g in enumerate(gs)])
-    return sets
+        goals = [_set_goal(r, i, k, g) for k, g in enumerate(gs)]
+        sets.append([p for p, _ in goals])
+        per = tuple(a for _, a in goals)
+        aims.append(per if any(a is not None for a in per) else None)
+    return sets, aims
 
 
 def _overrides(r: _SweepReader, value: object) -> dict[str, Any]:
@@ -251,10 +296,10 @@ def apply(
     goals: Any,
     overrides: dict[str, Any],
     source: str = "<dict>",
-    aim: tuple[tuple[float, float, float], float] | None = None,
+    aims: tuple[Aim | None, ...] | None = None,
 ) -> Scene:
-    """``scene`` with the run's goals (the last with the direction ``aim``, if given; the base
-    scene's own goal directions are dropped with its goals) and overrides; raises
+    """``scene`` with the run's goals (with their ``aims``, if given; the base scene's own goal
+    directions and orientations are dropped with its goals) and overrides; raises
     :class:`SweepFileError` naming them."""
     r = _SweepReader(source, None)
     changes: dict[str, Any] = {k: v for k, v in overrides.items() if k != "start"}
@@ -271,9 +316,10 @@ def apply(
     if goals is not None:
         changes["goals"] = np.array(goals, dtype=np.float64)
         changes["orientations"] = ()
-        if aim is not None:
-            last = Goal.pointing(changes["goals"][-1], aim[0], angle_tolerance=aim[1])
-            changes["orientations"] = (None,) * (len(goals) - 1) + (last,)
+        if aims is not None:
+            changes["orientations"] = tuple(
+                None if a is None else goal_of(changes["goals"][i], a) for i, a in enumerate(aims)
+            )
     if not changes:
         return scene
     try:
@@ -302,7 +348,6 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
     name = data.get("name", Path(source).stem if source != "<dict>" else "sweep")
     if not isinstance(name, str):
         raise r.fail("name", name, "expected a string")
-    aim = None
     if ("scenes" in data) == ("scene" in data):
         raise r.fail("(top level)", sorted(data), "give exactly one of scene and scenes")
     if "scenes" in data:
@@ -312,35 +357,38 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
         raw = data["scenes"]
         if not isinstance(raw, list) or not raw:
             raise r.fail("scenes", raw, "expected a non-empty list of scene paths or names")
-        entries = [(*_scene_ref(r, f"scenes[{i}]", s), None) for i, s in enumerate(raw)]
+        entries = [(*_scene_ref(r, f"scenes[{i}]", s), None, None) for i, s in enumerate(raw)]
     else:
         if "grid" in data and "goal_sets" in data:
             raise r.fail("grid", data["grid"], "give at most one of grid and goal_sets")
         scene, ref = _scene_ref(r, "scene", data["scene"])
         apply(load_scene(ref), None, overrides, source)  # a bad base scene fails the file
+        aim_lists: list[Any]
         if "grid" in data:
             goal_lists: list[Any] = _grid(r, data["grid"])
             aim = _aim(r, data["grid"])
+            per = None if aim is None else (None,) * (len(goal_lists[0]) - 1) + (aim,)
+            aim_lists = [per] * len(goal_lists)
         elif "goal_sets" in data:
-            goal_lists = _goal_sets(r, data["goal_sets"])
+            goal_lists, aim_lists = _goal_sets(r, data["goal_sets"])
         else:
-            goal_lists = [None]
-        entries = [(scene, ref, g) for g in goal_lists]
+            goal_lists, aim_lists = [None], [None]
+        entries = [(scene, ref, g, a) for g, a in zip(goal_lists, aim_lists)]
     plain = sorted(overrides.items())
     runs = []
     seen: dict[str, int] = {}
     contents: dict[str, str] = {}  # each scene file hashed once
-    for i, (scene, ref, goals) in enumerate(entries):
+    for i, (scene, ref, goals, aims) in enumerate(entries):
         if ref not in contents:
             contents[ref] = content_key(ref)
         content = contents[ref]
-        rid = run_id(scene, ref, goals, plain, check, content, aim)
+        rid = run_id(scene, ref, goals, plain, check, content, aims)
         if rid in seen:
             field = f"scenes[{i}]" if "scenes" in data else f"goal_sets[{i}]"
             raise r.fail(field, scene, f"the same run as entry {seen[rid]}")
         seen[rid] = i
         g = None if goals is None else tuple(tuple(float(v) for v in p) for p in goals)
-        runs.append(RunSpec(i, rid, scene, ref, g, tuple(plain), check, source, content, aim))
+        runs.append(RunSpec(i, rid, scene, ref, g, tuple(plain), check, source, content, aims))
     return Sweep(name, tuple(runs), check)
 
 

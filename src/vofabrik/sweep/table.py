@@ -51,9 +51,10 @@ class RunRow:
         check_clearance_m: Smallest FCL distance to obstacles or between links [m].
         error: The bad-input message of an ``error`` run, else empty.
         wall_s: Wall time of the run, check included [s] (varies between runs).
-        direction: The last goal's tip direction as JSON (``[dx, dy, dz]``, a grid's
-            ``direction``), or empty for a position goal.
-        angle_error_rad: The tip's final angle to that direction [rad]; NaN without one.
+        aim: The last goal's direction or orientation and its tolerance as JSON
+            (``{"direction": [dx, dy, dz], "angle_tolerance": 0.1}``, or ``"orientation"``:
+            ``[w, x, y, z]``), or empty for a position goal.
+        angle_error_rad: The tip's final angle error to it [rad]; NaN without one.
     """
 
     index: int
@@ -76,7 +77,7 @@ class RunRow:
     check_clearance_m: float
     error: str
     wall_s: float
-    direction: str = ""
+    aim: str = ""
     angle_error_rad: float = math.nan
 
     @property
@@ -103,7 +104,7 @@ class RunRow:
 TIMING_COLUMNS = ("time_median_ms", "time_p95_ms", "wall_s")
 #: Columns added after the first tables were written: a table without them still reads (its
 #: runs had position goals only).
-OPTIONAL_COLUMNS = ("direction", "angle_error_rad")
+OPTIONAL_COLUMNS = ("aim", "angle_error_rad")
 COLUMNS = tuple(f.name for f in fields(RunRow))
 TYPES = {f.name: {"int": int, "float": float, "str": str}[str(f.type)] for f in fields(RunRow)}
 
