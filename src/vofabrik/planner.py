@@ -322,9 +322,6 @@ class _Run:
         self._last: tuple[np.ndarray, np.ndarray] | None = None
         self._prior: np.ndarray | None = None
         self._line: tuple[np.ndarray, tuple[np.ndarray, np.ndarray, float]] | None = None
-        #: a compiled step's first IK try when the step then left the usual path (see
-        #: :meth:`fast`): (tip target, the IK's result)
-        self._first_try: tuple[np.ndarray, tuple] | None = None
 
     def tip(self, q: np.ndarray) -> np.ndarray:
         r = self.robot
@@ -720,13 +717,15 @@ class _Run:
         return out
 
     def fast(self, q: np.ndarray, goal: np.ndarray, t: float):
-        """The step as :func:`vofabrik.fast_step.first_try` computes it when it goes the usual
-        way (static scene, no relief, no extrapolating warm start), else None."""
+        """``(step, first try)``: the step as :func:`vofabrik.fast_step.first_try` computes it
+        when it goes the usual way (static scene, no relief, no extrapolating warm start), else
+        None; when the step left that way after its first IK try, that try as ``(tip target,
+        the IK's result)`` for the Python path to take, else None."""
         cache, a = self._near_cache, self.arr
         if not FAST or self.relieve or len(a.moving) or VARIANTS[0][1] != 0.0:
-            return None
+            return None, None
         if WARM_EXTRAPOLATE and self._prior is not None:
-            return None  # the IK would start from the extrapolating warm start's guess
+            return None, None  # the IK would start from the extrapolating warm start's guess
         line, warm = self._line, self._prior is not None and self._line is not None
         q_line, (base, u, length) = (_EMPTY, (_ZERO3, _ZERO3, 0.0)) if line is None else line
         have = cache is not None and cache.arr is a
@@ -746,25 +745,22 @@ class _Run:
         )  # fmt: skip
         if out[6]:  # a new superset: kept as step_near would keep it
             self._near_cache = _NearCache(a, out[7], out[8], out[9])
+        if out[10]:  # the tip has left the line: as the first try's warm start, forget it
+            self._line = None
         if out[0] != fast_step.MOVED:
-            if out[11]:  # its first IK try, the Python path's own first try: not solved again
-                self._first_try = (out[15], (out[12], out[13], None, out[14]))
-                if out[10]:
-                    self._line = None  # as the try's warm start would have forgotten it
-            return None  # (after a direct query step_near still sees direct_near: no superset)
+            # (after a direct query step_near still sees direct_near: no superset); its first
+            # IK try, if made, is the Python path's own first try: handed over, not solved again
+            return None, ((out[15], (out[12], out[13], None, out[14])) if out[11] else None)
         if direct:
             self._direct_arr = a
-        if out[10]:  # the tip has left the line: as warm_start, forget it
-            self._line = None
-        return out[1], StepStatus.MOVED, int(out[2]), float(out[3]), float(out[4]), int(out[5])
+        step = out[1], StepStatus.MOVED, int(out[2]), float(out[3]), float(out[4]), int(out[5])
+        return step, None
 
     def _solve_step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """The work of :meth:`_step`."""
-        self._first_try = None
-        out = self.fast(q, goal, t)
+        out, known = self.fast(q, goal, t)
         if out is not None:
             return out
-        known, self._first_try = self._first_try, None
         near = self.step_near(q, t)
         st = self.setup(q, t, near)
         tip = st.points[-1]

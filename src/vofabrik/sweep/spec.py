@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from vofabrik.errors import InvalidInputError, JointLimitError
-from vofabrik.goal import ANGLE_TOLERANCE, Goal, unit_direction
+from vofabrik.goal import Goal
 from vofabrik.scene.file import BUILTIN_SCENES, SceneFileError, _goal, _Reader, _start, load_scene
 from vofabrik.scene.scene import Scene, validate_start
 
@@ -186,26 +186,23 @@ def goal_of(position: Any, aim: Aim) -> Goal:
     return Goal.oriented(position, values, angle_tolerance=tol)
 
 
+def _read_goal(r: _SweepReader, field: str, item: dict) -> Goal | np.ndarray:
+    """``item``, a goal mapping as in a scene file's ``goals``, read by the scene file's own
+    reader; its errors name ``field`` instead of ``goals[0]``."""
+    try:
+        return _goal(r, 0, item)
+    except SceneFileError as exc:
+        raise r.fail(exc.field.replace("goals[0]", field, 1), exc.value, exc.reason) from None
+
+
 def _aim(r: _SweepReader, value: dict) -> Aim | None:
     """A grid's ``direction`` (normalised) and ``angle_tolerance`` [rad], or None."""
-    tol = value.get("angle_tolerance")
-    if tol is not None:
-        tol = r.number("grid.angle_tolerance", tol, minimum=0.0, strict=True)
-        if tol > math.pi:
-            raise r.fail("grid.angle_tolerance", tol, "must be at most pi")
-    if "direction" not in value:
-        if tol is not None:
-            raise r.fail("grid.angle_tolerance", tol, "needs a direction")
+    keys = [k for k in ("direction", "angle_tolerance") if k in value]
+    if not keys:
         return None
-    try:
-        d = unit_direction(r.vector("grid.direction", value["direction"]), "grid.direction")
-    except InvalidInputError as exc:
-        raise r.fail("grid.direction", value["direction"], str(exc).split(": ", 1)[-1]) from None
-    return (
-        "direction",
-        (float(d[0]), float(d[1]), float(d[2])),
-        (ANGLE_TOLERANCE if tol is None else tol),
-    )
+    g = _read_goal(r, "grid", {"position": [0.0, 0.0, 0.0], **{k: value[k] for k in keys}})
+    assert isinstance(g, Goal)  # (a tolerance alone is refused by the reader)
+    return aim_of(g)
 
 
 def _grid(r: _SweepReader, value: object) -> list[list[list[float]]]:
@@ -235,10 +232,7 @@ def _set_goal(r: _SweepReader, i: int, k: int, item: object) -> tuple[list[float
     field = f"goal_sets[{i}][{k}]"
     if not isinstance(item, dict):
         return r.vector(field, item).tolist(), None
-    try:
-        g = _goal(r, k, item)
-    except SceneFileError as exc:
-        raise r.fail(exc.field.replace(f"goals[{k}]", field, 1), exc.value, exc.reason) from None
+    g = _read_goal(r, field, item)
     if isinstance(g, Goal):
         return g.position.tolist(), aim_of(g)
     return g.tolist(), None
