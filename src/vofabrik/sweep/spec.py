@@ -351,7 +351,9 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
         raw = data["scenes"]
         if not isinstance(raw, list) or not raw:
             raise r.fail("scenes", raw, "expected a non-empty list of scene paths or names")
-        entries = [(*_scene_ref(r, f"scenes[{i}]", s), None, None) for i, s in enumerate(raw)]
+        entries: list[tuple[Any, str, Any, Any]] = [
+            (*_scene_ref(r, f"scenes[{i}]", s), None, None) for i, s in enumerate(raw)
+        ]
     else:
         if "grid" in data and "goal_sets" in data:
             raise r.fail("grid", data["grid"], "give at most one of grid and goal_sets")
@@ -381,9 +383,15 @@ def sweep_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
             field = f"scenes[{i}]" if "scenes" in data else f"goal_sets[{i}]"
             raise r.fail(field, scene, f"the same run as entry {seen[rid]}")
         seen[rid] = i
-        g = None if goals is None else tuple(tuple(float(v) for v in p) for p in goals)
+        g = None if goals is None else tuple(_xyz(p) for p in goals)
         runs.append(RunSpec(i, rid, scene, ref, g, tuple(plain), check, source, content, aims))
     return Sweep(name, tuple(runs), check)
+
+
+def _xyz(p: Any) -> tuple[float, float, float]:
+    """A checked goal position as a tuple of three floats."""
+    x, y, z = (float(v) for v in p)
+    return x, y, z
 
 
 def load_sweep(path: str | Path) -> Sweep:
