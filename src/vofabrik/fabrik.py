@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import compose, compose_joint, rotation_into
 
 TWO_PI = 2.0 * np.pi
@@ -75,7 +76,7 @@ def _place(p: np.ndarray, i: int, anchor: int, length: float) -> None:
         p[i] = p[anchor] + d * (length / r)
 
 
-@njit(cache=True)
+@kernel
 def best_angle(want: float, lo: float, hi: float, current: float) -> float:
     """The angle in ``[lo, hi]`` closest on the circle to ``want``.
 
@@ -122,7 +123,7 @@ def backward_pass(p: np.ndarray, target: np.ndarray, lengths: np.ndarray, b: np.
             b[i] = p[i]
 
 
-@njit(cache=True)
+@kernel
 def joint_pull(
     T: np.ndarray, axis: np.ndarray, F_old: np.ndarray, x_old: np.ndarray, target: np.ndarray
 ) -> tuple[float, float]:
@@ -156,7 +157,7 @@ def joint_pull(
     return alpha, beta
 
 
-@njit(cache=True)
+@kernel
 def joint_pulls(
     T: np.ndarray,
     axis: np.ndarray,

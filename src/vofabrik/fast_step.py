@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik import motion_check, safety, tip_vo, vo
+from vofabrik.kernel import kernel
 from vofabrik.near import capsule_segments, filter_superset
 from vofabrik.robot.kinematics import points
 from vofabrik.seed import _straight_line, on_line, warm_guess
@@ -35,7 +36,7 @@ def norm3(x: np.ndarray) -> float:
     return np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
 
 
-@njit(cache=True)
+@kernel
 def goal_berth(goal, centers, radii, hard, berth):
     """``min(berth, max(0, room))``, the goal's room being its distance to the nearest sphere's
     surface less ``hard`` (the tip's radius and the margin) [m]; ``berth`` without spheres."""

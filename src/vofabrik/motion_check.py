@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik.geometry.distance import point_segment, segment_segment
+from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import frames, transform_points
 from vofabrik.safety import _bounding, _capsule_lists, _pair_lower_bound, motion_bound
 
@@ -159,7 +160,7 @@ def _quadratic_horizon(g, speed, accel):
     return 2.0 * g / den
 
 
-@njit(cache=True)
+@kernel
 def _plane_horizon(a, b, va, vb, rad, c, vc, accel, floor):
     """How far along the motion a capsule stays ``floor`` clear of a sphere, to second order.
 
@@ -245,7 +246,7 @@ def _motion_pairs(cap_frame, start, idx, tab, obs_v, duration):
     return pi, pk, n_obs, rate
 
 
-@njit(cache=True)
+@kernel
 def _exact(geo, pairs, p):
     """Pair ``p``'s distance [m]; ``geo = (a, b, cap_r, c, obs_r)``, ``pairs = (pi, pk, n_obs)``."""
     a, b, cap_r, c, obs_r = geo
@@ -256,7 +257,7 @@ def _exact(geo, pairs, p):
     return segment_segment(a[i], b[i], a[k], b[k]) - cap_r[i] - cap_r[k]
 
 
-@njit(cache=True)
+@kernel
 def _start_values(geo, pairs, rate, need, out):
     """Each pair's distance at the start into ``out`` [m]; the smallest and its pair.
 
@@ -294,7 +295,7 @@ def _keep_bound(v, best, lim, fl, rate, safe, u_a, u_b):
     return v >= best and v >= lim and (safe >= u_b or v - fl >= rate * (1.0 - u_a))
 
 
-@njit(cache=True)
+@kernel
 def _next_values(geo, pairs, state, u_a, u_b, arg, out):
     """Each pair's distance at ``u_b`` (or a lower bound where one is enough) into ``out`` [m].
 
@@ -345,7 +346,7 @@ def _next_values(geo, pairs, state, u_a, u_b, arg, out):
     return best, new_arg, status
 
 
-@njit(cache=True)
+@kernel
 def _proved(state, u_a, d_b, u_b):
     """Whether every pair is proved above its floor between ``u_a`` and ``u_b`` (two-sided)."""
     rate, fl, _, safe, d_a = state
@@ -356,7 +357,7 @@ def _proved(state, u_a, d_b, u_b):
     return True
 
 
-@njit(cache=True)
+@kernel
 def _accept(state, d_b, u):
     """Make ``d_b`` (at ``u``) the last accepted values and extend ``safe`` from them
     (first order); the least ``safe``."""

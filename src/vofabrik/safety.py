@@ -12,6 +12,7 @@ from numba import njit
 
 from vofabrik.geometry.distance import point_segment, segment_segment
 from vofabrik.geometry.sweep import bounding, keep_marked, mark_near, near_test, rows
+from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import frames, transform_points
 
 #: Slack on the bounding-sphere lower bound of a capsule pair's distance [m] (covers rounding).
@@ -80,7 +81,7 @@ def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, obs_c, obs_r, li
     return best, kind, bi, bk
 
 
-@njit(cache=True)
+@kernel
 def motion_substeps(
     q0: np.ndarray,
     q1: np.ndarray,
@@ -327,7 +328,7 @@ def gather_spheres(
     return c, r, v
 
 
-@njit(cache=True)
+@kernel
 def motion_bound(q0: np.ndarray, q1: np.ndarray, reach: np.ndarray) -> float:
     """Bound on how far any point of the arm moves along ``q0 → q1`` [m]."""
     disp = 0.0

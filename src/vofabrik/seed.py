@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import frames
 from vofabrik.robot.model import Robot
 
@@ -209,7 +210,7 @@ def _dot_from(x: np.ndarray, base: np.ndarray, u: np.ndarray) -> float:
     return (x[0] - base[0]) * u[0] + (x[1] - base[1]) * u[1] + (x[2] - base[2]) * u[2]
 
 
-@njit(cache=True)
+@kernel
 def on_line(base: np.ndarray, u: np.ndarray, length: float, target: np.ndarray) -> bool:
     """:func:`target_on_line` of the line (``base``, unit ``u``, ``length``), compiled."""
     along = _dot_from(target, base, u)
@@ -264,7 +265,7 @@ def warm_guess(
     return best
 
 
-@njit(cache=True)
+@kernel
 def tip_distance(origins: np.ndarray, axes: np.ndarray, q: np.ndarray, target: np.ndarray) -> float:
     """Distance from the tip at ``q`` ``(n,)`` [rad] to ``target`` ``(3,)`` [m]."""
     n = axes.shape[0]

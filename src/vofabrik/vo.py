@@ -25,6 +25,7 @@ from vofabrik.geometry.intervals import (
     point_interval_in_range,
     segment_interval_in_range,
 )
+from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import compose
 
 #: Angular padding of every forbidden interval [rad].
@@ -38,7 +39,7 @@ def _rot(M: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
         out[r] = M[r, 0] * v[0] + M[r, 1] * v[1] + M[r, 2] * v[2]
 
 
-@njit(cache=True)
+@kernel
 def _place_covers(
     F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: np.ndarray, out: np.ndarray
 ) -> None:
@@ -49,7 +50,7 @@ def _place_covers(
             out[i, r] = fr[r, 0] * x[0] + fr[r, 1] * x[1] + fr[r, 2] * x[2] + fr[r, 3]
 
 
-@njit(cache=True)
+@kernel
 def _joint_intervals_rng(
     T: np.ndarray,
     axis_local: np.ndarray,
@@ -132,7 +133,7 @@ def _joint_intervals_rng(
     return m
 
 
-@njit(cache=True)
+@kernel
 def _lookahead_intervals_rng(
     T: np.ndarray,
     axis_local: np.ndarray,
@@ -259,7 +260,7 @@ def _lookahead_intervals_rng(
 _ANY_RANGE = np.array([1.0, 0.0, np.inf])
 
 
-@njit(cache=True)
+@kernel
 def _joint_intervals(
     T,
     axis_local,
@@ -490,7 +491,7 @@ def vo_forward_pass(
     )
 
 
-@njit(cache=True)
+@kernel
 def _forward_pass(
     origins,
     axes,
@@ -637,11 +638,13 @@ def _forward_pass(
             if not ok:
                 jumps += 1
             q[j] = best_angle(want, plo, phi, q_ref[j])
-        p[j] = T[:3, 3]
+        for r in range(3):
+            p[j, r] = T[r, 3]
         place_joint_into(T, axes[j], q[j], F[j + 1], sc.R)
         _place_covers(F, j + 1, cover_start, cover_local, cover_world)
     compose(F[n], origins[n], F[n + 1])
-    p[n] = F[n + 1, :3, 3]
+    for r in range(3):
+        p[n, r] = F[n + 1, r, 3]
     return blocked, jumps
 
 
@@ -667,7 +670,7 @@ def backward_pass_deflect(
     _backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, np.empty(len(obs_r)))
 
 
-@njit(cache=True)
+@kernel
 def _backward_pass(
     p: np.ndarray,
     target: np.ndarray,
@@ -687,7 +690,8 @@ def _backward_pass(
     n = lengths.shape[0]
     m = obs_r.shape[0]
     xs, ys, zs = xyz[0], xyz[1], xyz[2]
-    b[n] = target
+    for r in range(3):
+        b[n, r] = target[r]
     for i in range(n - 1, -1, -1):
         h0, h1, h2 = b[i + 1, 0], b[i + 1, 1], b[i + 1, 2]
         d0, d1, d2 = p[i, 0] - h0, p[i, 1] - h1, p[i, 2] - h2
@@ -698,7 +702,8 @@ def _backward_pass(
             b[i, 1] = h1 + d1 * (L / r)
             b[i, 2] = h2 + d2 * (L / r)
         else:
-            b[i] = p[i]
+            for r in range(3):
+                b[i, r] = p[i, r]
         if L <= 0.0:
             continue
         lr = link_r[i]
@@ -734,6 +739,56 @@ def _backward_pass(
                 moved = True
             if not moved:
                 break
+
+
+@kernel
+def _distance(x: np.ndarray, y: np.ndarray) -> float:
+    """``|x - y|`` of two 3-vectors, summed as ``np.sum((x - y) ** 2)`` sums."""
+    acc = 0.0
+    for r in range(3):
+        d = x[r] - y[r]
+        acc += d**2
+    return np.sqrt(acc)
+
+
+@kernel
+def _iterate(
+    origins, axes, lo, hi, q_ref, q, target, tol, max_iter, window, tip_weight, rest,
+    item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
+    cover_start, cover_local, cover_r, inflate, link_r,
+    lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap,
+):  # fmt: skip
+    """:func:`vo_solve`'s iterations on its work arrays; returns ``(iterations, residual,
+    found)`` and leaves the best safe configuration in ``best_q`` (untouched when none)."""
+    n = axes.shape[0]
+    best = np.inf
+    found = False
+    it = 0
+    since = 0
+    while it < max_iter:
+        it += 1
+        _backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, gap)
+        blocked, _ = _forward_pass(
+            origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight, rest,
+            item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
+            cover_start, cover_local, cover_r, cover_world, inflate, phis, deltas, sc,
+        )  # fmt: skip
+        r = _distance(p[n], target)
+        if blocked == 0:
+            if r < best - tol * 1e-2:
+                since = 0
+            else:
+                since += 1
+            if r < best:
+                best = r
+                for j in range(n):
+                    best_q[j] = q[j]
+                found = True
+            if best <= tol or since >= 10:
+                break
+    if not found:
+        best = _distance(p[n], target)
+    return it, best, found
 
 
 @njit(cache=True)
@@ -780,8 +835,6 @@ def vo_solve(
     F, p = place_chain(origins, axes, q)
     b = np.empty((n + 1, 3))
     best_q = q_ref.copy()
-    best = np.inf
-    found = False
     cover_world = np.empty((cover_local.shape[0], 3))
     nitems = 1
     for f in range(item_start.shape[0] - 1):
@@ -793,53 +846,10 @@ def vo_solve(
     sc = _scratch(obs_c, obs_r, cap, cover_start)
     xyz = np.ascontiguousarray(obs_c.T)
     gap = np.empty(obs_r.shape[0])
-    it = 0
-    since = 0
-    while it < max_iter:
-        it += 1
-        _backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, gap)
-        blocked, _ = _forward_pass(
-            origins,
-            axes,
-            lo,
-            hi,
-            q_ref,
-            q,
-            b,
-            F,
-            p,
-            window,
-            tip_weight,
-            rest,
-            item_start,
-            item_kind,
-            item_vec,
-            item_len,
-            item_rho,
-            extent,
-            obs_c,
-            obs_r,
-            cover_start,
-            cover_local,
-            cover_r,
-            cover_world,
-            inflate,
-            phis,
-            deltas,
-            sc,
-        )
-        r = np.sqrt(np.sum((p[n] - target) ** 2))
-        if blocked == 0:
-            if r < best - tol * 1e-2:
-                since = 0
-            else:
-                since += 1
-            if r < best:
-                best = r
-                best_q[:] = q
-                found = True
-            if best <= tol or since >= 10:
-                break
-    if not found:
-        best = np.sqrt(np.sum((p[n] - target) ** 2))
+    it, best, found = _iterate(
+        origins, axes, lo, hi, q_ref, q, target, tol, max_iter, window, tip_weight, rest,
+        item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
+        cover_start, cover_local, cover_r, inflate, link_r,
+        lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap,
+    )  # fmt: skip
     return best_q, it, best, found

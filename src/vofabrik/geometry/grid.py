@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik.kernel import kernel
+
 #: Most cells a grid may have; a larger box gets coarser cells.
 MAX_CELLS = 1 << 21
 
@@ -76,7 +78,7 @@ def build_pair(
     return geo, count, items, cell
 
 
-@njit(cache=True)
+@kernel
 def _bounds(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
     """Lower ``lo`` and raise ``hi`` ``(3,)`` to the bounds of ``points`` ``(k, 3)`` [m]."""
     for i in range(points.shape[0]):
@@ -88,7 +90,7 @@ def _bounds(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
                 hi[r] = v
 
 
-@njit(cache=True)
+@kernel
 def _keys(points, lo, dims, cell, key, at, count) -> None:
     """The cell of each of ``points`` ``(k, 3)`` into ``key[at:at + k]``, counted in
     ``count[cell + 1]``."""

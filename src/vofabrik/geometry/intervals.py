@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik.kernel import kernel
+
 EMPTY = -1.0
 FULL = 4.0  # > π: the whole circle
 
@@ -220,7 +222,7 @@ def free_piece(
     return free_piece_into(lo, hi, ref, phis, deltas, count, pad, starts, ends)
 
 
-@njit(cache=True)
+@kernel
 def free_piece_into(
     lo: float,
     hi: float,

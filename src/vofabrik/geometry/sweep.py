@@ -16,12 +16,13 @@ import numpy as np
 from numba import njit
 
 from vofabrik.geometry.distance import point_segment
+from vofabrik.kernel import kernel
 
 #: Allowance of the sweep's test over the exact one [m].
 SLACK = 1e-9
 
 
-@njit(cache=True)
+@kernel
 def mark_near(
     xs: np.ndarray,
     ys: np.ndarray,

@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from vofabrik.kernel import kernel
+
 
 @njit(cache=True, inline="always")
 def rotation_into(axis: np.ndarray, theta: float, r: np.ndarray) -> None:
@@ -43,7 +45,7 @@ def rotation(axis: np.ndarray, theta: float) -> np.ndarray:
     return r
 
 
-@njit(cache=True)
+@kernel
 def compose_joint(
     frame: np.ndarray, origin: np.ndarray, axis: np.ndarray, theta: float, out: np.ndarray
 ) -> None:
@@ -104,7 +106,7 @@ def _rot_product(a: np.ndarray, b: np.ndarray) -> tuple[float, ...]:
     )
 
 
-@njit(cache=True)
+@kernel
 def compose(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """Write the product of two rigid transforms ``a @ b`` into ``out`` (all ``(4, 4)``)."""
     for i in range(3):
