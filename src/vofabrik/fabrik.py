@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik.kernel import kernel
-from vofabrik.robot.kinematics import compose, compose_joint, rotation_into
+from vofabrik.robot.kinematics import compose, frames_into, origins_of, rotation_into
 
 TWO_PI = 2.0 * np.pi
 
@@ -101,12 +101,20 @@ def best_angle(want: float, lo: float, hi: float, current: float) -> float:
 @njit(cache=True)
 def node_lengths(origins: np.ndarray, axes: np.ndarray) -> np.ndarray:
     """Distance between consecutive nodes (joint origins, then the tip) [m], shape ``(n,)``."""
-    n = axes.shape[0]
-    out = np.empty(n)
-    for j in range(n):
-        t = origins[j + 1, :3, 3]
-        out[j] = np.sqrt(np.sum(t * t))
+    out = np.empty(axes.shape[0])
+    _lengths_into(origins, out)
     return out
+
+
+@kernel
+def _lengths_into(origins: np.ndarray, out: np.ndarray) -> None:
+    """:func:`node_lengths` into ``out`` ``(n,)`` (summed as ``np.sum`` sums three terms)."""
+    for j in range(out.shape[0]):
+        acc = 0.0
+        for r in range(3):
+            t = origins[j + 1, r, 3]
+            acc += t * t
+        out[j] = np.sqrt(acc)
 
 
 @njit(cache=True)
@@ -252,13 +260,9 @@ def place_chain(origins: np.ndarray, axes: np.ndarray, q: np.ndarray):
     """Frames ``(n + 2, 4, 4)`` and nodes ``(n + 1, 3)`` of the chain at ``q``, for the passes."""
     n = axes.shape[0]
     F = np.empty((n + 2, 4, 4))
-    F[0] = np.eye(4)
     p = np.empty((n + 1, 3))
-    for j in range(n):
-        compose_joint(F[j], origins[j], axes[j], q[j], F[j + 1])
-        p[j] = F[j + 1, :3, 3]
-    compose(F[n], origins[n], F[n + 1])
-    p[n] = F[n + 1, :3, 3]
+    frames_into(origins, axes, q, F)
+    origins_of(F, p)
     return F, p
 
 

@@ -56,11 +56,16 @@ def capsule_motion_table(origins, cap_frame, cap_a, cap_b, q0, q1):
     capsule (``f`` below capsule ``k``'s frame) capsule ``k``'s points move by at most
     ``[k, f]``: the bound on how fast a capsule pair's distance can change.
     """
+    out = np.zeros((cap_frame.shape[0], q0.shape[0] + 1))
+    _motion_table_into(_offsets(origins), cap_frame, cap_a, cap_b, q0, q1, out)
+    return out
+
+
+@kernel
+def _motion_table_into(seg, cap_frame, cap_a, cap_b, q0, q1, out) -> None:
+    """:func:`capsule_motion_table` into ``out`` (zeros), from the offsets ``seg``."""
     n = q0.shape[0]
-    m = cap_frame.shape[0]
-    seg = _offsets(origins)
-    out = np.zeros((m, n + 1))
-    for i in range(m):
+    for i in range(cap_frame.shape[0]):
         f = cap_frame[i]
         lever = _first_lever(cap_a, cap_b, i, f, seg)
         acc = 0.0
@@ -68,7 +73,6 @@ def capsule_motion_table(origins, cap_frame, cap_a, cap_b, q0, q1):
             acc += abs(q1[j] - q0[j]) * lever
             out[i, j] = acc
             lever += seg[j]
-    return out
 
 
 @njit(cache=True)
@@ -95,13 +99,19 @@ def capsule_accel_table(origins, cap_frame, cap_a, cap_b, q0, q1):
     own ``S_j`` are no larger than these).
     """
     n = q0.shape[0]
-    m = cap_frame.shape[0]
-    seg = _offsets(origins)
-    pre = np.zeros(n + 1)  # pre[j] = S_j
-    for j in range(n):
+    out = np.zeros((cap_frame.shape[0], n + 1))
+    _accel_table_into(_offsets(origins), cap_frame, cap_a, cap_b, q0, q1, np.zeros(n + 1), out)
+    return out
+
+
+@kernel
+def _accel_table_into(seg, cap_frame, cap_a, cap_b, q0, q1, pre, out) -> None:
+    """:func:`capsule_accel_table` into ``out`` (zeros), from the offsets ``seg``; ``pre``
+    ``(n + 1,)`` (zeros) is scratch."""
+    n = q0.shape[0]
+    for j in range(n):  # pre[j] = S_j
         pre[j + 1] = pre[j] + abs(q1[j] - q0[j])
-    out = np.zeros((m, n + 1))
-    for i in range(m):
+    for i in range(cap_frame.shape[0]):
         f = cap_frame[i]
         lever = _first_lever(cap_a, cap_b, i, f, seg)
         acc = 0.0
@@ -110,7 +120,6 @@ def capsule_accel_table(origins, cap_frame, cap_a, cap_b, q0, q1):
             acc += w * lever * (3.0 * pre[j] + w)
             out[i, j] = acc
             lever += seg[j]
-    return out
 
 
 @njit(cache=True)

@@ -107,20 +107,31 @@ def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
     m = cap_r.shape[0]
     start = np.zeros(m + 1, dtype=np.int64)
     idx = np.empty(m * obs_c.shape[0], dtype=np.int64)
+    count = _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx)
+    return start, idx[:count]
+
+
+@kernel
+def _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx) -> int:
+    """:func:`_capsule_lists` into ``start`` ``(m + 1,)`` (zeros) and ``idx``; the count."""
     count = 0
-    for i in range(m):
-        mid = 0.5 * (a[i] + b[i])
-        half = 0.5 * np.sqrt(np.sum((b[i] - a[i]) ** 2))
+    for i in range(cap_r.shape[0]):
+        m0, m1, m2 = 0.5 * (a[i, 0] + b[i, 0]), 0.5 * (a[i, 1] + b[i, 1]), 0.5 * (a[i, 2] + b[i, 2])
+        acc = 0.0
+        for r in range(3):
+            d = b[i, r] - a[i, r]
+            acc += d**2
+        half = 0.5 * np.sqrt(acc)
         for k in range(obs_c.shape[0]):
             lim = half + cap_r[i] + obs_r[k] + slack[i]
-            e0, e1, e2 = obs_c[k, 0] - mid[0], obs_c[k, 1] - mid[1], obs_c[k, 2] - mid[2]
+            e0, e1, e2 = obs_c[k, 0] - m0, obs_c[k, 1] - m1, obs_c[k, 2] - m2
             if e0 * e0 + e1 * e1 + e2 * e2 > lim * lim:
                 continue
             if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] - obs_r[k] <= slack[i]:
                 idx[count] = k
                 count += 1
         start[i + 1] = count
-    return start, idx[:count]
+    return count
 
 
 @njit(cache=True)
@@ -271,6 +282,15 @@ def near_cells(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, st
     """The static spheres (``items``) near the capsules, each capsule visiting the cells of its
     box (see :func:`query_boxes`); their count, written to ``keep``."""
     seen = np.zeros(obs_c.shape[0], dtype=np.bool_)
+    return _near_cells(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items,
+                       keep, seen)  # fmt: skip
+
+
+@kernel
+def _near_cells(
+    a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep, seen
+):
+    """:func:`near_cells` with its marks ``seen`` ``(spheres,)`` bool, all False on entry."""
     count = 0
     for i in range(cap_r.shape[0]):
         for cx in range(boxes[i, 0], boxes[i, 3] + 1):

@@ -75,7 +75,7 @@ def near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k) -> bool:
     return point_segment(obs_c[k], a[i], b[i]) - cap_r[i] <= distance + obs_r[k]
 
 
-@njit(cache=True, inline="always")
+@kernel
 def keep_marked(a, b, cap_r, mids, reach, obs_c, obs_r, distance, idx, hit, keep) -> int:
     """The spheres ``idx[s]`` with ``hit[s]`` that pass :func:`near_test` with some capsule,
     in the order of ``idx``, written to ``keep``; their count. Each tries first the capsule that

@@ -122,24 +122,38 @@ def compose(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
 @njit(cache=True)
 def frames(origins: np.ndarray, axes: np.ndarray, q: np.ndarray) -> np.ndarray:
     """All link frames in the base frame, shape ``(n + 2, 4, 4)`` (base, links 1..n, tip)."""
+    out = np.empty((axes.shape[0] + 2, 4, 4))
+    frames_into(origins, axes, q, out)
+    return out
+
+
+@kernel
+def frames_into(origins: np.ndarray, axes: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
+    """:func:`frames`, written into ``out`` ``(n + 2, 4, 4)``."""
     n = axes.shape[0]
-    out = np.empty((n + 2, 4, 4))
-    out[0] = np.eye(4)
+    for r in range(4):
+        for c in range(4):
+            out[0, r, c] = 1.0 if r == c else 0.0
     for j in range(n):
         compose_joint(out[j], origins[j], axes[j], q[j], out[j + 1])
     compose(out[n], origins[n], out[n + 1])
-    return out
 
 
 @njit(cache=True)
 def points(origins: np.ndarray, axes: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Joint origins then the tip, in the base frame [m], shape ``(n + 1, 3)``."""
     f = frames(origins, axes, q)
-    n = axes.shape[0]
-    out = np.empty((n + 1, 3))
-    for j in range(n + 1):
-        out[j] = f[j + 1, :3, 3]
+    out = np.empty((axes.shape[0] + 1, 3))
+    origins_of(f, out)
     return out
+
+
+@kernel
+def origins_of(f: np.ndarray, out: np.ndarray) -> None:
+    """The origins of frames ``f[1:]`` ``(n + 2, 4, 4)`` into ``out`` ``(n + 1, 3)``."""
+    for j in range(out.shape[0]):
+        for r in range(3):
+            out[j, r] = f[j + 1, r, 3]
 
 
 @njit(cache=True, parallel=True)
@@ -165,12 +179,19 @@ def transform_points(frames_: np.ndarray, link: np.ndarray, local: np.ndarray) -
     Returns:
         Base-frame coordinates [m], shape ``(m, 3)``.
     """
-    m = local.shape[0]
-    out = np.empty((m, 3))
-    for i in range(m):
+    out = np.empty((local.shape[0], 3))
+    transform_points_into(frames_, link, local, out)
+    return out
+
+
+@kernel
+def transform_points_into(
+    frames_: np.ndarray, link: np.ndarray, local: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`transform_points`, written into ``out`` ``(m, 3)``."""
+    for i in range(local.shape[0]):
         f = frames_[link[i]]
         for r in range(3):
             out[i, r] = (
                 f[r, 0] * local[i, 0] + f[r, 1] * local[i, 1] + f[r, 2] * local[i, 2] + f[r, 3]
             )
-    return out
