@@ -177,6 +177,8 @@ def _lookahead_intervals_rng(
     :func:`vofabrik.geometry.intervals.point_interval_in_range`'s, its arithmetic split between
     the candidate's terms and the cover's).
     """
+    if n_cand == 0:
+        return m  # no obstacle in reach: no interval to add (the covers need not be placed)
     cm, sm, hw = rng[0], rng[1], rng[2]
     p = buf[4]
     a = buf[5]
@@ -371,7 +373,7 @@ class _Scratch(NamedTuple):
     cand_rad: np.ndarray  # (obstacles,)
     ax: np.ndarray  # (3,)
     buf: np.ndarray  # (8, 3)
-    rng: np.ndarray  # (3,)
+    rng: np.ndarray  # (joints, 3): each range's (cos, sin) of its middle and half width
     starts: np.ndarray  # (3 * intervals + 1,)
     ends: np.ndarray  # (3 * intervals + 1,)
     la: np.ndarray  # (covers of a frame, 5)
@@ -384,9 +386,20 @@ class _Scratch(NamedTuple):
 
 @njit(cache=True)
 def _scratch(
-    obs_c: np.ndarray, obs_r: np.ndarray, n_intervals: int, cover_start: np.ndarray
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    n_intervals: int,
+    cover_start: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
 ) -> _Scratch:
     n_obs = obs_c.shape[0]
+    rng = np.empty((lo.shape[0], 3))
+    for j in range(lo.shape[0]):  # the joints' ranges [lo, hi] for the interval tests
+        mid = 0.5 * (lo[j] + hi[j])
+        rng[j, 0] = np.cos(mid)
+        rng[j, 1] = np.sin(mid)
+        rng[j, 2] = 0.5 * (hi[j] - lo[j])
     by_x = np.argsort(obs_c[:, 0], kind="mergesort")
     xs = np.empty(n_obs)
     r_max = 0.0
@@ -404,7 +417,7 @@ def _scratch(
         np.empty(n_obs),
         np.empty(3),
         np.empty((8, 3)),
-        np.empty(3),
+        rng,
         np.empty(3 * n_intervals + 1),
         np.empty(3 * n_intervals + 1),
         np.empty((max_covers, 5)),
@@ -458,7 +471,7 @@ def vo_forward_pass(
     Returns:
         ``(blocked, jumps)``: joints with no free angle at all, and joints that jumped.
     """
-    sc = _scratch(obs_c, obs_r, phis.shape[0], cover_start)
+    sc = _scratch(obs_c, obs_r, phis.shape[0], cover_start, lo, hi)
     return _forward_pass(
         origins,
         axes,
@@ -533,7 +546,6 @@ def _forward_pass(
     cand_rad = sc.cand_rad
     ax = sc.ax
     buf = sc.buf
-    rng = sc.rng
     starts = sc.starts
     ends = sc.ends
     cover_max = 0.0
@@ -564,10 +576,7 @@ def _forward_pass(
                 cand_h[n_cand] = h
                 cand_rad[n_cand] = np.sqrt(max(0.0, dd - h * h))
                 n_cand += 1
-        mid = 0.5 * (lo[j] + hi[j])
-        rng[0] = np.cos(mid)
-        rng[1] = np.sin(mid)
-        rng[2] = 0.5 * (hi[j] - lo[j])
+        rng = sc.rng[j]
         want = q[j]
         amp = np.sqrt(sa * sa + sb * sb)
         if amp > 1e-15:
@@ -843,7 +852,7 @@ def vo_solve(
     cap = 2 * nitems * (obs_c.shape[0] + cover_local.shape[0]) + 1
     phis = np.empty(cap)
     deltas = np.empty(cap)
-    sc = _scratch(obs_c, obs_r, cap, cover_start)
+    sc = _scratch(obs_c, obs_r, cap, cover_start, lo, hi)
     xyz = np.ascontiguousarray(obs_c.T)
     gap = np.empty(obs_r.shape[0])
     it, best, found = _iterate(
