@@ -7,6 +7,7 @@ A few reference steps of the sphere-on-path scene for vofabrik and every peer th
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -50,6 +51,8 @@ def test_peer_smoke(smoke: dict, module: str) -> None:
     if not row["ran"]:
         why = cls.available()
         if why is not None:
+            if os.environ.get("VOFABRIK_REQUIRE_PEERS") == "1":  # CI installed every peer
+                pytest.fail(f"{cls.name} should be installed here: {why}")
             pytest.skip(f"{cls.name}: {why}")
         pytest.fail(f"{cls.name} is installed but broke: {row['why_not']}")
     assert row["steps"] >= 1
