@@ -9,7 +9,7 @@ import pytest
 
 import vofabrik
 from scenes import moving_sphere, snake8, sphere_on_path
-from vofabrik import GoalStatus, planner
+from vofabrik import GoalStatus, load_scene, planner
 from vofabrik.scene import Scene, Sphere
 
 pytest.importorskip("coal")
@@ -137,32 +137,35 @@ def _figures(traj) -> list[tuple]:
 
 
 @pytest.mark.parametrize(
-    ("make", "warm_steps", "handed"),
+    ("make", "warm_steps", "handed", "later"),
     [
-        (lambda: vofabrik.load_scene("cavity-extended"), 10, 1),
-        (lambda: dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None), 0, 20),
-        (sphere_on_path, 0, 0),
+        (lambda: vofabrik.load_scene("cavity-extended"), 10, 1, 0),
+        (lambda: dataclasses.replace(load_scene("cavity-wrapped"), fallback=None), 0, 20, 20),
+        (sphere_on_path, 0, 0, 0),
     ],
     ids=["cavity-extended", "cavity-wrapped", "sphere-on-path"],
 )
-def test_the_compiled_usual_step_changes_nothing(make, warm_steps, handed, monkeypatch):
+def test_the_compiled_usual_step_changes_nothing(make, warm_steps, handed, later, monkeypatch):
     """``vofabrik.fast_step`` computes the usual step in one call with the same arithmetic as
     the planner's Python code: with it and without it, the same trajectory bit for bit, and it
     does take most steps of a cavity run (else the comparison would prove nothing), among them,
-    in the extended start's retraction, steps whose IK starts from the warm start; a step that
-    leaves it after its first IK try hands that try to the Python code, which takes it instead
-    of solving it again (the wrapped start's slow steps do so)."""
+    in the extended start's retraction, steps whose IK starts from the warm start, and, in the
+    wrapped start, steps that move only after a later IK variant or a shorter step (the
+    wrapped start's slow steps); a step that leaves it after IK tries hands them to the Python
+    code, which takes them instead of solving them again."""
     scene = make()
     taken = []
     warm = []
     left_after_ik = []
-    first_try = planner.fast_step.first_try
+    solved = []
+    first_try = planner.fast_step.first_velocity_step
 
     def counted(*args):
         out = first_try(*args)
         taken.append(out[0] == planner.fast_step.MOVED)
         warm.append(taken[-1] and args[-6])
-        left_after_ik.append(not taken[-1] and out[11])
+        left_after_ik.append(not taken[-1] and out[11] > 0)
+        solved.append(int(out[11]))
         return out
 
     ik_calls = [0]
@@ -172,15 +175,15 @@ def test_the_compiled_usual_step_changes_nothing(make, warm_steps, handed, monke
         ik_calls[0] += 1
         return ik(*args, **kwargs)
 
-    monkeypatch.setattr(planner.fast_step, "first_try", counted)
+    monkeypatch.setattr(planner.fast_step, "first_velocity_step", counted)
     monkeypatch.setattr(planner._Run, "ik", counted_ik)
     with_fast = vofabrik.plan(scene, fallback=False)
     monkeypatch.setattr(planner, "FAST", False)
     n_calls, n_taken, ik_with = len(taken), sum(taken), ik_calls[0]
     without = vofabrik.plan(scene, fallback=False)
-    # each step the compiled call took, and each first try it handed over, is one IK solve
+    # each IK try the compiled call made (in a step it took or handed over) is one IK solve
     # fewer in the Python code
-    assert ik_calls[0] - ik_with == ik_with + n_taken + sum(left_after_ik)
+    assert ik_calls[0] - ik_with == ik_with + sum(solved)
     assert len(taken) == n_calls  # without FAST the Python code computes every step
     assert with_fast.positions.tobytes() == without.positions.tobytes()
     assert _figures(with_fast) == _figures(without)
@@ -189,6 +192,7 @@ def test_the_compiled_usual_step_changes_nothing(make, warm_steps, handed, monke
     assert n_taken >= 0.5 * moved
     assert sum(warm) >= warm_steps
     assert sum(left_after_ik) >= handed
+    assert sum(t and k > 1 for t, k in zip(taken, solved, strict=True)) >= later
 
 
 def test_a_goal_closer_to_a_sphere_than_the_berth_is_reached_directly():

@@ -1,17 +1,18 @@
 """The planner's usual step in one compiled call.
 
 Most steps of a run in a static scene go the same way: the near spheres come from the superset kept
-across steps (:mod:`vofabrik.near`, made anew when stale), the chain is not straight, the tip's
-first admissible velocity (:func:`vofabrik.tip_vo.first_velocity`) is taken at full length, the
-first IK variant (no tip weight, no relaxation, started from the step's start or, while the chain
-retracts along the line it was straight on, from the warm start's scaled bend) finds a
-configuration, and its motion passes the check against those near spheres. :func:`first_try` does
-exactly that, with the same kernels on the same arrays and the same scalar arithmetic as the
-planner's Python code (:meth:`vofabrik.planner._Run._solve_step`), so its result is that code's
-result, bit for bit; it only saves the interpreter's work between the kernels. Wherever the step
-leaves that path it returns :data:`LEAVE` and the planner computes the step as before, from its
-start, except the first IK try when that has been solved here: the planner takes its result
-(the same solve) instead of solving it again.
+across steps (:mod:`vofabrik.near`, made anew when stale), the chain is not straight, and the
+tip's first admissible velocity (:func:`vofabrik.tip_vo.first_velocity`) does, at full length or
+a shorter step, with one of the IK variants (tip weight, relaxation of the seed; the unrelaxed
+ones started from the step's start or, while the chain retracts along the line it was straight
+on, from the warm start's scaled bend): the IK finds a configuration that passes the step's
+tests and its motion passes the check against those near spheres. :func:`first_velocity_step`
+makes those tries, in the planner's order, with the same kernels on the same arrays and the same
+scalar arithmetic as the planner's Python code (:meth:`vofabrik.planner._Run._solve_step`), so
+its result is that code's result, bit for bit; it only saves the interpreter's work between the
+kernels. Wherever the step leaves that path it returns :data:`LEAVE` and the planner computes the
+step as before, from its start, except the IK tries solved here: the planner takes their results
+(the same solves, and for a try found failing, the same verdict) instead of computing them again.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def goal_berth(goal, centers, radii, hard, berth):
 
 
 @njit(cache=True)
-def first_try(
+def first_velocity_step(
     origins,
     axes,
     lower,
@@ -78,6 +79,8 @@ def first_try(
     speeds,
     params,
     iter_params,
+    variants,
+    scales,
     q,
     goal,
     t,
@@ -102,26 +105,31 @@ def first_try(
     """The step from ``q`` at time ``t`` towards ``goal`` along the usual path.
 
     ``params``: the planner's scalars, ``(time step, max speed, margin, berth, tip step, tip gap,
-    tip radius, IK inflation, need, resolution, NEAR, near pad, step tolerance, rest, the first
-    variant's tip weight, the first step fraction, the warm start's ratio)`` [s, m/s, m, ...];
-    ``iter_params``: ``(IK iterations, pull window)``. ``ref_a, ref_b, superset``: the near
-    cache (:class:`vofabrik.planner._NearCache`), if ``have_cache``; with ``direct`` (and no
-    valid cache) the near spheres are queried directly from the grid
+    tip radius, IK inflation, need, resolution, NEAR, near pad, step tolerance, rest, the warm
+    start's ratio)`` [s, m/s, m, ...]; ``iter_params``: ``(IK iterations, pull window)``;
+    ``variants`` ``(v, 2)``: the IK variants, (tip weight, relaxation), and ``scales`` ``(s,)``
+    the step fractions, tried for each fraction in turn (:data:`vofabrik.planner.VARIANTS`,
+    :data:`vofabrik.planner.STEP_SCALES`). ``ref_a, ref_b, superset``: the near cache
+    (:class:`vofabrik.planner._NearCache`), if ``have_cache``; with ``direct`` (and no valid
+    cache) the near spheres are queried directly from the grid
     (:meth:`vofabrik.planner._Run.direct_near`); otherwise, when the cache is absent or stale,
     a new one is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
     :class:`vofabrik.planner._Arrays`), as :meth:`vofabrik.planner._Run.step_near` makes it.
-    ``warm``: the IK starts from the warm start of a chain retracting along the line it was
-    straight on (:meth:`vofabrik.planner._Run.warm_start` without extrapolation: ``q_prev`` the
-    last step's start, ``q_line`` and ``line_*`` the line), else from ``q``.
+    ``warm``: the unrelaxed IK tries start from the warm start of a chain retracting along the
+    line it was straight on (:meth:`vofabrik.planner._Run.warm_start` without extrapolation:
+    ``q_prev`` the last step's start, ``q_line`` and ``line_*`` the line), else from ``q``.
 
     Returns:
         ``(outcome, q_new, iterations, residual, clearance, checked, new cache?, ref_a, ref_b,
-        superset, off the line?, tried?, q_try, iterations_try, found_try, target)``: with
-        :data:`MOVED` the step's result (status moved); the cache to keep whenever a new one
-        was made; if ``warm``, whether the tip has left the line (the warm start then forgets
-        it). When the step leaves the usual path after its first IK try (``tried``), that try's
-        result (configuration, iterations, found?) and its tip target [m], which are the
-        planner's own first try of the step: it takes them instead of solving again.
+        superset, off the line?, tries, q_try, iterations_try, found_try, target_try,
+        rejected_try)``: with :data:`MOVED` the step's result (its status moved if ``tries``
+        is at most ``v``, else shortened); the cache to keep whenever a new one was made; if
+        ``warm``, whether the tip has left the line (the warm start then forgets it). The IK
+        tries made, in order: the first ``tries`` rows of ``q_try`` ``(v s, n)``,
+        ``iterations_try``, ``found_try``, ``target_try`` ``(v s, 3)`` [m] and
+        ``rejected_try`` (the try fails the step's tests or its motion check); when the step
+        leaves the usual path they are the planner's own first tries of the step: it takes
+        them instead of solving again.
     """
     ts, max_speed, margin, berth, tip_step, tip_gap = (
         params[0], params[1], params[2], params[3], params[4], params[5],
@@ -129,8 +137,7 @@ def first_try(
     tip_r, inflate_ik, need, res, near_d, pad = (
         params[6], params[7], params[8], params[9], params[10], params[11],
     )  # fmt: skip
-    tol, rest, tip_weight, scale = params[12], params[13], params[14], params[15]
-    warm_ratio = params[16]
+    tol, rest, warm_ratio = params[12], params[13], params[14]
     valid = False
     if have_cache:
         near, valid = filter_superset(
@@ -154,7 +161,10 @@ def first_try(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, near_d,
             ref_a, ref_b, superset, pad,
         )[0]  # fmt: skip
-    none = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, False, False, q, 0, False, q)
+    no_q, no_i = np.empty((0, q.shape[0])), np.zeros(0, dtype=np.int64)
+    no_b = np.zeros(0, dtype=np.bool_)
+    none = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, False, 0, no_q, no_i, no_b,
+            np.empty((0, 3)), no_b)  # fmt: skip
     oc, orr, ov = safety.gather_spheres(near, centers, radii, velocities)
     lo = np.maximum(lower, q - rate)
     hi = np.minimum(upper, q + rate)
@@ -185,47 +195,86 @@ def first_try(
     if first.shape[0] == 0:
         return none
     v = first[0].copy()
-    target = tip + v * ts * scale
-    q_init, off_line = q, False
-    if warm:  # as _Run.warm_start: a tip off the line ends the retraction's warm start
-        off_line = not on_line(line_base, line_u, line_length, tip)
-        if not off_line:
-            q_init = warm_guess(
-                origins, axes, q_prev, q, lo, hi, tip, target, warm_ratio, False,
-                q_line, line_base, line_u, line_length,
-            )  # fmt: skip
-    q_new, it, _, found = vo.vo_solve(
-        origins, axes, lo, hi, q, q_init, target, tol, iter_params[0], iter_params[1],
-        tip_weight, rest, item_start, item_kind, item_vec, item_len, item_rho, extent, oc, orr,
-        cover_start, cover_local, cover_r, inflate_ik, link_r,
-    )  # fmt: skip
-    # from here on a step that leaves the usual path hands its first IK try to the planner
-    tried = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, off_line, True, q_new, it,
-             found, target)  # fmt: skip
-    if not found:
-        return tried
-    new_tip = points(origins, axes, q_new)[n].copy()
-    resid = norm3(new_tip - target)
-    step_len = norm3(v) * ts * scale
-    if norm3(new_tip - tip) > tip_step:
-        return tried
-    progress = dist - norm3(goal - new_tip)
-    if progress < 0.1 * step_len and resid > 0.5 * step_len:
-        return tried
-    # the motion check against the near spheres (static), as _Run.motion decides it
-    reuse = motion_check.motion_reach(
-        origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, reach, need, res, near_d, True
-    )[1]
-    if not reuse:
-        return tried
-    # _Run.motion first checks the end alone against every near sphere (a cheap rejection);
-    # its verdict is the motion check's own at the end (each capsule's list holds every sphere
-    # that can come within `need` of it there), and passing it adds nothing to the figures
-    ok, d, checked = motion_check.motion_clearance(
-        origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, t, t + ts,
-        oc, orr, ov, res, need, margin,
-    )  # fmt: skip
-    if not ok:
-        return tried
-    return (MOVED, q_new, it, resid, d, checked, made, ref_a, ref_b, superset, off_line, True,
-            q_new, it, found, target)  # fmt: skip
+    off_line = warm and not on_line(line_base, line_u, line_length, tip)
+    n_var, n_sc = variants.shape[0], scales.shape[0]
+    m = n_var * n_sc
+    tried_q = np.empty((m, n))
+    tried_it = np.zeros(m, dtype=np.int64)
+    tried_found = np.zeros(m, dtype=np.bool_)
+    tried_target = np.empty((m, 3))
+    rejected = np.zeros(m, dtype=np.bool_)
+    iters = 0
+    for k in range(m):
+        scale, w, relax = scales[k // n_var], variants[k % n_var, 0], variants[k % n_var, 1]
+        target = tip + v * ts * scale
+        tried_target[k] = target
+        q_init = _seed(origins, axes, q, lo, hi, tip, target, relax, warm and not off_line,
+                       warm_ratio, q_prev, q_line, line_base, line_u, line_length)  # fmt: skip
+        q_new, it, _, found = vo.vo_solve(
+            origins, axes, lo, hi, q, q_init, target, tol, iter_params[0], iter_params[1],
+            w, rest, item_start, item_kind, item_vec, item_len, item_rho, extent, oc, orr,
+            cover_start, cover_local, cover_r, inflate_ik, link_r,
+        )  # fmt: skip
+        tried_q[k], tried_it[k], tried_found[k] = q_new, it, found
+        iters += it
+        hand = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, off_line, k + 1,
+                tried_q, tried_it, tried_found, tried_target, rejected)  # fmt: skip
+        rejected[k] = True  # until it passes every test below
+        if not found:
+            continue
+        new_tip = points(origins, axes, q_new)[n].copy()
+        resid = norm3(new_tip - target)
+        step_len = norm3(v) * ts * scale
+        if norm3(new_tip - tip) > tip_step:
+            continue  # the tip would outrun max_speed
+        progress = dist - norm3(goal - new_tip)
+        if progress < 0.1 * step_len and resid > 0.5 * step_len:
+            continue  # neither progress nor the step the tip's VO asked for
+        # the motion check against the near spheres (static), as _Run.motion decides it
+        reuse = motion_check.motion_reach(
+            origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, reach, need, res, near_d,
+            True,
+        )[1]  # fmt: skip
+        if not reuse:
+            rejected[k] = False  # undecided: _Run.motion queries the spheres afresh
+            return hand
+        # _Run.motion first checks the end alone against every near sphere (a cheap
+        # rejection); its verdict is the motion check's own at the end (each capsule's list
+        # holds every sphere that can come within `need` of it there), and passing it adds
+        # nothing to the figures
+        ok, d, checked = motion_check.motion_clearance(
+            origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, t, t + ts,
+            oc, orr, ov, res, need, margin,
+        )  # fmt: skip
+        if ok:
+            rejected[k] = False
+            return (MOVED, q_new, iters, resid, d, checked, made, ref_a, ref_b, superset,
+                    off_line, k + 1, tried_q, tried_it, tried_found, tried_target,
+                    rejected)  # fmt: skip
+    return (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, off_line, m, tried_q,
+            tried_it, tried_found, tried_target, rejected)  # fmt: skip
+
+
+@njit(cache=True)
+def _seed(
+    origins, axes, q, lo, hi, tip, target, relax, warm, warm_ratio, q_prev, q_line,
+    line_base, line_u, line_length,
+):  # fmt: skip
+    """The first chain of an IK try, as :meth:`vofabrik.planner._Run.ik` picks it for a chain
+    that is not straight: ``q`` relaxed by ``relax`` (ramped towards the tip if positive, the
+    base if negative, clipped to ``[lo, hi]``), else the warm start's guess while ``warm``
+    (the chain retracting along its line), else ``q``."""
+    n = q.shape[0]
+    if relax != 0.0:
+        out = np.empty(n)
+        a = abs(relax)
+        for j in range(n):
+            ramp = (j + 1) / n if relax > 0.0 else (n - j) / n
+            out[j] = min(max(q[j] * (1.0 - a * ramp), lo[j]), hi[j])
+        return out
+    if warm:
+        return warm_guess(
+            origins, axes, q_prev, q, lo, hi, tip, target, warm_ratio, False,
+            q_line, line_base, line_u, line_length,
+        )  # fmt: skip
+    return q

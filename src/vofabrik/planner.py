@@ -306,10 +306,12 @@ class _Run:
             [
                 self.ts, scene.max_speed, scene.margin, self.berth, self.tip_step, self.tip_gap,
                 cm.tip_radius, self.inflate, self.need, self.res, NEAR, near_.PAD,
-                STEP_TOLERANCE, REST, VARIANTS[0][0], STEP_SCALES[0], WARM_RATIO,
+                STEP_TOLERANCE, REST, WARM_RATIO,
             ],
             dtype=np.float64,
         )  # fmt: skip
+        self._fast_variants = np.array(VARIANTS, dtype=np.float64)
+        self._fast_scales = np.array(STEP_SCALES, dtype=np.float64)
         self._fast_iters = np.array([STEP_ITERATIONS, PULL_WINDOW], dtype=np.int64)
         self._near_cache: _NearCache | None = None
         #: the arrays of the last direct near query (see :meth:`direct_near`)
@@ -717,15 +719,18 @@ class _Run:
         return out
 
     def fast(self, q: np.ndarray, goal: np.ndarray, t: float):
-        """``(step, first try)``: the step as :func:`vofabrik.fast_step.first_try` computes it
-        when it goes the usual way (static scene, no relief, no extrapolating warm start), else
-        None; when the step left that way after its first IK try, that try as ``(tip target,
-        the IK's result)`` for the Python path to take, else None."""
+        """``(step, tries)``: the step as :func:`vofabrik.fast_step.first_velocity_step`
+        computes it when it goes the usual way (static scene, no relief, no extrapolating warm
+        start, and the tip's first admissible velocity does at some step length and IK
+        variant), else None; when the step left that way, the IK tries it made, in the order
+        of :meth:`_solve_step`'s, as ``(tip target, the IK's result, rejected?)`` for the
+        Python path to take instead of solving them again (rejected: the try fails the step's
+        tests, as the Python path would find), else an empty tuple."""
         cache, a = self._near_cache, self.arr
         if not FAST or self.relieve or len(a.moving) or VARIANTS[0][1] != 0.0:
-            return None, None
+            return None, ()
         if WARM_EXTRAPOLATE and self._prior is not None:
-            return None, None  # the IK would start from the extrapolating warm start's guess
+            return None, ()  # the IK would start from the extrapolating warm start's guess
         line, warm = self._line, self._prior is not None and self._line is not None
         q_line, (base, u, length) = (_EMPTY, (_ZERO3, _ZERO3, 0.0)) if line is None else line
         have = cache is not None and cache.arr is a
@@ -733,13 +738,13 @@ class _Run:
         if cache is None or not have:
             cache = _NearCache(a, _EMPTY3, _EMPTY3, _EMPTY_IDX)
         r, c, cm = self.robot, self.robot.capsules, a.cm
-        out = fast_step.first_try(
+        out = fast_step.first_velocity_step(
             r.origins, r.axes, r.lower, r.upper, self.rate, c.frame, c.a, c.b, c.radius,
             cm.item_start, cm.item_kind, cm.item_vec, cm.item_len, cm.item_rho, cm.extent,
             cm.cover_start, cm.cover_local, cm.cover_r, cm.link_radius, cm.reach,
             a.centers, a.radii, a.velocities, tip_vo.DIRECTIONS, tip_vo.SPEEDS,
-            self._fast_params, self._fast_iters, q, goal, t,
-            have, direct, cache.ref_a, cache.ref_b, cache.superset,
+            self._fast_params, self._fast_iters, self._fast_variants, self._fast_scales,
+            q, goal, t, have, direct, cache.ref_a, cache.ref_b, cache.superset,
             a.grid_geo, a.grid_start, a.grid_items, a.grid_cell, a.static_r_max, a.moving,
             warm, _EMPTY if self._prior is None else self._prior, q_line, base, u, length,
         )  # fmt: skip
@@ -748,13 +753,19 @@ class _Run:
         if out[10]:  # the tip has left the line: as the first try's warm start, forget it
             self._line = None
         if out[0] != fast_step.MOVED:
-            # (after a direct query step_near still sees direct_near: no superset); its first
-            # IK try, if made, is the Python path's own first try: handed over, not solved again
-            return None, ((out[15], (out[12], out[13], None, out[14])) if out[11] else None)
+            # (after a direct query step_near still sees direct_near: no superset); its IK
+            # tries, if made, are the Python path's own first tries: handed over
+            tq, tit, tfound, ttarget, trej = out[12:17]
+            tries = tuple(
+                (ttarget[k], (tq[k], tit[k], None, tfound[k]), bool(trej[k]))
+                for k in range(int(out[11]))
+            )
+            return None, tries
         if direct:
             self._direct_arr = a
-        step = out[1], StepStatus.MOVED, int(out[2]), float(out[3]), float(out[4]), int(out[5])
-        return step, None
+        status = StepStatus.MOVED if out[11] <= len(VARIANTS) else StepStatus.SHORTENED
+        step = out[1], status, int(out[2]), float(out[3]), float(out[4]), int(out[5])
+        return step, ()
 
     def _solve_step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """The work of :meth:`_step`."""
@@ -774,8 +785,12 @@ class _Run:
         )
         for n_try, (v, scale, w, k) in enumerate(tries):
             target = tip + v * self.ts * scale
-            if n_try == 0 and known is not None and np.array_equal(known[0], target):
-                q_new, it, _, found = known[1]  # the compiled step's try, the same solve
+            if n_try < len(known) and np.array_equal(known[n_try][0], target):
+                # the compiled step's try, the same solve (and, if rejected, the same tests)
+                q_new, it, _, found = known[n_try][1]
+                if known[n_try][2]:
+                    iters += int(it)
+                    continue
             else:
                 q_new, it, _, found = self.ik(st, target, tip_weight=w, relax=k)
             iters += int(it)
