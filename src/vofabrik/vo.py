@@ -30,6 +30,9 @@ from vofabrik.robot.kinematics import compose
 
 #: Angular padding of every forbidden interval [rad].
 PAD = 1e-9
+#: The IK stops when a blocked pass moves no joint farther than this after a blocked pass
+#: [rad] (see :func:`_iterate`).
+STILL = 1e-9
 
 
 @njit(cache=True, inline="always")
@@ -765,17 +768,25 @@ def _iterate(
     origins, axes, lo, hi, q_ref, q, target, tol, max_iter, window, tip_weight, rest,
     item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
     cover_start, cover_local, cover_r, inflate, link_r,
-    lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap,
+    lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap, q_last,
 ):  # fmt: skip
     """:func:`vo_solve`'s iterations on its work arrays; returns ``(iterations, residual,
-    found)`` and leaves the best safe configuration in ``best_q`` (untouched when none)."""
+    found)`` and leaves the best safe configuration in ``best_q`` (untouched when none).
+
+    The iterations also stop when two blocked passes in a row leave every joint within
+    :data:`STILL` of where the first left it: the chain has settled against what blocks it
+    (the passes converge on a fixed point; the next ones would only repeat it, blocked, and a
+    blocked pass changes neither the best configuration nor its residual)."""
     n = axes.shape[0]
     best = np.inf
     found = False
     it = 0
     since = 0
+    was_blocked = False
     while it < max_iter:
         it += 1
+        for j in range(n):
+            q_last[j] = q[j]
         _backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, gap)
         blocked, _ = _forward_pass(
             origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight, rest,
@@ -783,7 +794,16 @@ def _iterate(
             cover_start, cover_local, cover_r, cover_world, inflate, phis, deltas, sc,
         )  # fmt: skip
         r = _distance(p[n], target)
-        if blocked == 0:
+        if blocked > 0:
+            if was_blocked:
+                moved = 0.0
+                for j in range(n):
+                    moved = max(moved, abs(q[j] - q_last[j]))
+                if moved <= STILL:
+                    break
+            was_blocked = True
+        else:
+            was_blocked = False
             if r < best - tol * 1e-2:
                 since = 0
             else:
@@ -855,10 +875,11 @@ def vo_solve(
     sc = _scratch(obs_c, obs_r, cap, cover_start, lo, hi)
     xyz = np.ascontiguousarray(obs_c.T)
     gap = np.empty(obs_r.shape[0])
+    q_last = np.empty(n)
     it, best, found = _iterate(
         origins, axes, lo, hi, q_ref, q, target, tol, max_iter, window, tip_weight, rest,
         item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
         cover_start, cover_local, cover_r, inflate, link_r,
-        lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap,
+        lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap, q_last,
     )  # fmt: skip
     return best_q, it, best, found

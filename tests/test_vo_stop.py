@@ -1,0 +1,73 @@
+"""The IK's stop on settled blocked passes (``vofabrik.vo.STILL``) changes only the pass count."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+import vofabrik
+from vofabrik import planner, vo
+from vofabrik.fabrik import node_lengths, place_chain
+
+
+def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
+    """``vo_solve``'s best configuration and ``found`` from all its passes, without the stop:
+    the passes run one by one from Python, with the solve's own rules for the best pass."""
+    (origins, axes, lo, hi, q_ref, q_init, target, tol, max_iter, window, tip_weight, rest,
+     item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
+     cover_start, cover_local, cover_r, inflate, link_r) = args  # fmt: skip
+    n = axes.shape[0]
+    lengths = node_lengths(origins, axes)
+    q = q_init.copy()
+    F, p = place_chain(origins, axes, q)
+    b = np.empty((n + 1, 3))
+    cover_world = np.empty((cover_local.shape[0], 3))
+    size = 2 * 8 * (obs_c.shape[0] + cover_local.shape[0]) + 1
+    phis, deltas = np.empty(size), np.empty(size)
+    sc = vo._scratch(obs_c, obs_r, size, cover_start, lo, hi)
+    xyz, gap = np.ascontiguousarray(obs_c.T), np.empty(obs_r.shape[0])
+    best, best_q, found, since = np.inf, q_ref.copy(), False, 0
+    for _ in range(max_iter):
+        vo._backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, gap)
+        blocked, _ = vo._forward_pass(
+            origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight, rest,
+            item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
+            cover_start, cover_local, cover_r, cover_world, inflate, phis, deltas, sc,
+        )  # fmt: skip
+        if blocked:
+            continue
+        d = p[n] - target
+        r = float(np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]))
+        since = 0 if r < best - tol * 1e-2 else since + 1
+        if r < best:
+            best, best_q, found = r, q.copy(), True
+        if best <= tol or since >= 10:
+            break
+    return best_q, found
+
+
+def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
+    """The wrapped start's first steps make IK tries whose passes stay blocked while the chain
+    settles (at the planner's 30-pass cap before the stop): they now stop early, and running
+    every pass gives the same configuration and the same ``found``."""
+    calls = []
+    real = vo.vo_solve
+
+    def recorded(*args):
+        out = real(*args)
+        calls.append((args, out))
+        return out
+
+    monkeypatch.setattr(planner, "FAST", False)  # every solve through the Python path
+    monkeypatch.setattr(vo, "vo_solve", recorded)
+    scene = dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None, max_steps=13)
+    vofabrik.plan(scene, fallback=False)
+    stopped = [(a, o) for a, o in calls if o[1] < a[8] and (not o[3] or o[2] > a[7])]
+    # the stop is taken (a solve that found nothing can end early by it alone)
+    assert sum(not o[3] for _, o in stopped) >= 3
+    assert sum(int(a[8]) - int(o[1]) for a, o in stopped) >= 50
+    for args, out in stopped:
+        q_all, found_all = _all_passes(args)
+        assert found_all == bool(out[3])
+        assert q_all.tobytes() == out[0].tobytes()
