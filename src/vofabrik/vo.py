@@ -774,9 +774,11 @@ def _iterate(
     found)`` and leaves the best safe configuration in ``best_q`` (untouched when none).
 
     The iterations also stop when two blocked passes in a row leave every joint within
-    :data:`STILL` of where the first left it: the chain has settled against what blocks it
-    (the passes converge on a fixed point; the next ones would only repeat it, blocked, and a
-    blocked pass changes neither the best configuration nor its residual)."""
+    :data:`STILL` of where the first left it: the chain has settled against what blocks it.
+    Such passes converge geometrically on a fixed point, so the next ones would repeat the same
+    blocked pass (unless a joint sat within about :data:`STILL` of unblocking), and a blocked
+    pass changes neither the best configuration nor its residual; only the iteration count,
+    and the residual reported when nothing was found (the last pass's), differ."""
     n = axes.shape[0]
     best = np.inf
     found = False
