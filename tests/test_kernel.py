@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dis
 import hashlib
 import importlib
 import os
 import pkgutil
 import subprocess
 import sys
+import types as pytypes
 from dataclasses import replace
 
 import numpy as np
@@ -28,6 +30,28 @@ from vofabrik import kernel
 sc = vofabrik.load_scene("cavity-wrapped")
 tr = vofabrik.plan(replace(sc, goals=sc.goals[:1], max_steps=20))
 print(kernel.UNCOUNTED, hashlib.sha256(tr.positions.tobytes()).hexdigest())
+"""
+
+
+#: Plans the short run and the extended cavity run twice and prints how many of numba's
+#: allocations the second time left unfreed (the trajectories deleted, garbage collected).
+LEAKS = """
+import gc
+from dataclasses import replace
+from numba.core.runtime import rtsys
+import vofabrik
+sc = vofabrik.load_scene("cavity-wrapped")
+runs = (replace(sc, goals=sc.goals[:1], max_steps=20), vofabrik.load_scene("cavity-extended"))
+def plan_all():
+    for scene in runs:
+        tr = vofabrik.plan(scene)
+        del tr
+    gc.collect()
+plan_all()
+s0 = rtsys.get_allocation_stats()
+plan_all()
+s1 = rtsys.get_allocation_stats()
+print(s1.alloc - s0.alloc, (s1.alloc - s0.alloc) - (s1.free - s0.free))
 """
 
 
@@ -72,6 +96,58 @@ def test_no_kernel_returns_an_array() -> None:
     for name, d in compiled:
         for sig, cres in d.overloads.items():
             assert not _has_array(cres.signature.return_type), (name, sig)
+
+
+def _callees(d: CPUDispatcher) -> list[CPUDispatcher]:
+    """The compiled functions a dispatcher's Python source calls (by name or ``module.name``)."""
+    g = d.py_func.__globals__
+    out = []
+    codes = [d.py_func.__code__]
+    while codes:
+        co = codes.pop()
+        codes += [c for c in co.co_consts if isinstance(c, pytypes.CodeType)]
+        prev: object = None
+        for ins in dis.get_instructions(co):
+            val = None
+            if ins.opname == "LOAD_GLOBAL":
+                val = g.get(ins.argval)
+            elif ins.opname in ("LOAD_ATTR", "LOAD_METHOD"):
+                if isinstance(prev, pytypes.ModuleType):
+                    val = getattr(prev, ins.argval, None)
+            if isinstance(val, CPUDispatcher):
+                out.append(val)
+            prev = val
+    return out
+
+
+def test_kernels_call_only_kernels_and_inlined_functions() -> None:
+    """A kernel runs without reference counts, so an array that a counted function returns to
+    it is never freed (the motion check's capsule bounds and the warm start's frames leaked so,
+    two allocations a motion check, until 2026-12-20): a kernel calls only other kernels and
+    functions inlined into it (compiled under its rules: an allocation there fails to
+    compile)."""
+    kernels = _kernels()
+    assert len(kernels) >= 20
+    seen = 0
+    for name, d in kernels:
+        for c in _callees(d):
+            seen += 1
+            uncounted = c.targetoptions.get("_nrt") is False
+            inlined = c.targetoptions.get("inline") == "always"
+            assert uncounted or inlined, (name, c.py_func.__qualname__)
+    assert seen >= 30
+
+
+def test_planning_leaks_no_numba_allocation() -> None:
+    """Planning twice more, with every trajectory freed, leaves none of numba's allocations
+    behind (a child process with numba's allocation counts on)."""
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    out = subprocess.run(
+        [sys.executable, "-c", LEAKS], env=env, capture_output=True, text=True, check=True
+    )
+    allocations, unfreed = (int(x) for x in out.stdout.split())
+    assert allocations > 1000  # the runs did allocate through numba
+    assert unfreed == 0
 
 
 @pytest.mark.skipif(not kernel.UNCOUNTED, reason="this numba compiles every kernel counted")

@@ -175,7 +175,7 @@ def test_tip_distance_is_the_forward_kinematics_distance(arm):
     for _ in range(20):
         q = rng.uniform(arm.lower, arm.upper)
         t = rng.normal(size=3)
-        d = seed.tip_distance(arm.origins, arm.axes, q, t)
+        d = seed.tip_distance(arm.origins, arm.axes, q, t, np.empty((len(q) + 2, 4, 4)))
         assert np.isclose(d, np.linalg.norm(arm.forward_kinematics(q)[-1] - t), atol=1e-12)
 
 
@@ -212,7 +212,8 @@ def test_warm_start_stays_in_the_step_range_or_is_the_start(monkeypatch, extrapo
             target = tip + 0.02 * d / np.linalg.norm(d)
         g = run.warm_start(st, q_prev, target)
         assert np.all(g >= st.lo) and np.all(g <= st.hi)
-        d = seed.tip_distance(run.robot.origins, run.robot.axes, g, target)
+        F = np.empty((len(g) + 2, 4, 4))
+        d = seed.tip_distance(run.robot.origins, run.robot.axes, g, target, F)
         if np.array_equal(g, q1):
             kept += 1
         else:  # taken only when it lands within WARM_RATIO of the start's distance

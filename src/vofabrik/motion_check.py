@@ -17,7 +17,7 @@ from numba import njit
 from vofabrik.geometry.distance import point_segment, segment_segment
 from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import frames, transform_points
-from vofabrik.safety import _bounding, _capsule_lists, _pair_lower_bound, motion_bound
+from vofabrik.safety import _capsule_lists, _pair_lower_bound, bounding_into, motion_bound
 
 
 @njit(cache=True)
@@ -267,11 +267,12 @@ def _exact(geo, pairs, p):
 
 
 @kernel
-def _start_values(geo, pairs, rate, need, out):
+def _start_values(geo, pairs, rate, need, out, bs):
     """Each pair's distance at the start into ``out`` [m]; the smallest and its pair.
 
     A capsule pair keeps its bounding-sphere bound when that is no less than the smallest so
-    far and stays ``need`` clear over the whole motion at its rate.
+    far and stays ``need`` clear over the whole motion at its rate. ``bs`` ``(capsules, 4)``:
+    scratch for the capsules' bounding spheres (:func:`vofabrik.safety.bounding_into`).
     """
     a, b, cap_r, c, obs_r = geo
     pi, pk, n_obs = pairs
@@ -282,7 +283,7 @@ def _start_values(geo, pairs, rate, need, out):
         out[p] = d
         if d < best:
             best, arg = d, p
-    bs = _bounding(a, b, cap_r)
+    bounding_into(a, b, cap_r, bs)
     for p in range(n_obs, pi.shape[0]):
         i, k = pi[p], pk[p]
         lb = _pair_lower_bound(bs, i, k)
@@ -305,7 +306,7 @@ def _keep_bound(v, best, lim, fl, rate, safe, u_a, u_b):
 
 
 @kernel
-def _next_values(geo, pairs, state, u_a, u_b, arg, out):
+def _next_values(geo, pairs, state, u_a, u_b, arg, out, bs):
     """Each pair's distance at ``u_b`` (or a lower bound where one is enough) into ``out`` [m].
 
     ``state = (rate, fl, lim, safe, d_a)``: the pairs' rates, floors, what each must keep at a
@@ -315,7 +316,8 @@ def _next_values(geo, pairs, state, u_a, u_b, arg, out):
     capsules the larger of that and their bounding-sphere bound) when :func:`_keep_bound`.
     Returns ``(best, arg, status)``: the smallest distance and its pair, and 0 when some pair is
     below its ``lim`` (the values then partly missing), 1 when every pair is proved above its
-    floor between ``u_a`` and ``u_b`` (two-sided), 2 otherwise.
+    floor between ``u_a`` and ``u_b`` (two-sided), 2 otherwise. ``bs``: scratch as for
+    :func:`_start_values`.
     """
     a, b, cap_r, c, obs_r = geo
     pi, pk, n_obs = pairs
@@ -330,7 +332,7 @@ def _next_values(geo, pairs, state, u_a, u_b, arg, out):
             return best, new_arg, 0
         if safe[arg] < u_b and d_a[arg] + best - rate[arg] * span < 2.0 * fl[arg]:
             status = 2
-    bs = _bounding(a, b, cap_r)
+    bounding_into(a, b, cap_r, bs)
     for p in range(pi.shape[0]):
         if p == arg:
             continue
@@ -568,7 +570,8 @@ def motion_clearance(
     P = pi.shape[0]
     floor = need - 0.5 * resolution
     d_a = np.empty(P)
-    best, arg = _start_values((a, b, cap_r, c, obs_r), pairs, rate, need, d_a)
+    bs = np.empty((cap_r.shape[0], 4))  # the capsules' bounding spheres (scratch)
+    best, arg = _start_values((a, b, cap_r, c, obs_r), pairs, rate, need, d_a, bs)
     checked = 1
     fl = np.full(P, floor)
     lim = np.full(P, need)
@@ -611,7 +614,7 @@ def motion_clearance(
         _centres(obs_c, obs_v, t0 + u_b * duration, c)
         geo = (a, b, cap_r, c, obs_r)
         st = state_end if u_b >= 1.0 else state
-        d, arg_b, status = _next_values(geo, pairs, st, u_a, u_b, arg, stack_d[top])
+        d, arg_b, status = _next_values(geo, pairs, st, u_a, u_b, arg, stack_d[top], bs)
         checked += 1
         best = min(best, d)
         if status == 0:

@@ -22,15 +22,22 @@ _BOUND_SLACK = 1e-9
 @njit(cache=True)
 def _bounding(a: np.ndarray, b: np.ndarray, cap_r: np.ndarray) -> np.ndarray:
     """Per capsule its bounding sphere: centre and radius (half length + radius), ``(m, 4)``."""
+    out = np.empty((cap_r.shape[0], 4))
+    bounding_into(a, b, cap_r, out)
+    return out
+
+
+@kernel
+def bounding_into(a: np.ndarray, b: np.ndarray, cap_r: np.ndarray, out: np.ndarray) -> None:
+    """:func:`_bounding` into the caller's ``out`` ``(m, 4)`` (for kernels: they cannot
+    allocate, and an array returned by a counted function would never be freed in them)."""
     m = cap_r.shape[0]
-    out = np.empty((m, 4))
     for i in range(m):
         d0, d1, d2 = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
         out[i, 0] = 0.5 * (a[i, 0] + b[i, 0])
         out[i, 1] = 0.5 * (a[i, 1] + b[i, 1])
         out[i, 2] = 0.5 * (a[i, 2] + b[i, 2])
         out[i, 3] = 0.5 * np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + cap_r[i]
-    return out
 
 
 @njit(cache=True, inline="always")

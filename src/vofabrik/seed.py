@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik.kernel import kernel
-from vofabrik.robot.kinematics import frames
+from vofabrik.robot.kinematics import frames_into
 from vofabrik.robot.model import Robot
 
 #: Angle of the seed's hump [rad].
@@ -251,25 +251,29 @@ def warm_guess(
         d0 += (tip[r] - target[r]) ** 2
     best = q
     best_d = ratio * np.sqrt(d0)
+    F = np.empty((axes.shape[0] + 2, 4, 4))
     if extrapolate:
         g = extrapolated(q_prev, q, lo, hi)
-        d = tip_distance(origins, axes, g, target)
+        d = tip_distance(origins, axes, g, target, F)
         if d < best_d:
             best, best_d = g, d
     if q_line.shape[0] == q.shape[0] and on_line(base, u, length, target):
         g = scaled_bend(q_line, base, u, length, q, tip, target, lo, hi)
         if g.shape[0] == q.shape[0]:
-            d = tip_distance(origins, axes, g, target)
+            d = tip_distance(origins, axes, g, target, F)
             if d < best_d:
                 best, best_d = g, d
     return best
 
 
 @kernel
-def tip_distance(origins: np.ndarray, axes: np.ndarray, q: np.ndarray, target: np.ndarray) -> float:
-    """Distance from the tip at ``q`` ``(n,)`` [rad] to ``target`` ``(3,)`` [m]."""
+def tip_distance(
+    origins: np.ndarray, axes: np.ndarray, q: np.ndarray, target: np.ndarray, F: np.ndarray
+) -> float:
+    """Distance from the tip at ``q`` ``(n,)`` [rad] to ``target`` ``(3,)`` [m]; ``F``
+    ``(n + 2, 4, 4)`` is scratch for the frames."""
     n = axes.shape[0]
-    F = frames(origins, axes, q)
+    frames_into(origins, axes, q, F)
     d0 = F[n + 1, 0, 3] - target[0]
     d1 = F[n + 1, 1, 3] - target[1]
     d2 = F[n + 1, 2, 3] - target[2]
