@@ -26,7 +26,7 @@ from vofabrik.near import capsule_segments, filter_superset
 from vofabrik.robot.kinematics import points
 from vofabrik.seed import _straight_line, on_line, warm_guess
 
-#: :func:`first_try`'s outcomes: the step moved; the step left the usual path.
+#: :func:`first_velocity_step`'s outcomes: the step moved; the step left the usual path.
 MOVED = 0
 LEAVE = 1
 
