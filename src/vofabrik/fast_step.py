@@ -217,8 +217,6 @@ def first_velocity_step(
         )  # fmt: skip
         tried_q[k], tried_it[k], tried_found[k] = q_new, it, found
         iters += it
-        hand = (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, off_line, k + 1,
-                tried_q, tried_it, tried_found, tried_target, rejected)  # fmt: skip
         rejected[k] = True  # until it passes every test below
         if not found:
             continue
@@ -237,7 +235,8 @@ def first_velocity_step(
         )[1]  # fmt: skip
         if not reuse:
             rejected[k] = False  # undecided: _Run.motion queries the spheres afresh
-            return hand
+            return (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, off_line, k + 1,
+                    tried_q, tried_it, tried_found, tried_target, rejected)  # fmt: skip
         # _Run.motion first checks the end alone against every near sphere (a cheap
         # rejection); its verdict is the motion check's own at the end (each capsule's list
         # holds every sphere that can come within `need` of it there), and passing it adds

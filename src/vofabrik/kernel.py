@@ -15,8 +15,11 @@ compiles it ("NRT required but not enabled"), so that rule is checked, not trust
 its work arrays from its caller, which holds them for the call, so no array it sees can be freed
 under it. It must not return an array, not even one it was given: its caller would count a
 reference that was never taken, and free the array under its owner (seen here: "corrupted
-double-linked list"); ``tests/test_kernel.py`` checks every compiled kernel's return type. Its
-results are the same bit for bit (the same arithmetic; only the counting goes).
+double-linked list"). Nor may it call a counted function that returns an array: the kernel
+never frees it (seen here: two leaked allocations per motion check); it calls only kernels and
+``inline="always"`` functions. ``tests/test_kernel.py`` checks every compiled kernel's return
+type and its callees, and that planning leaves no numba allocation unfreed. Its results are the
+same bit for bit (the same arithmetic; only the counting goes).
 
 When an installed numba no longer knows the (private) option, or the environment sets
 ``VOFABRIK_COUNTED=1`` (to rule this out when hunting a memory fault; give it its own

@@ -787,8 +787,9 @@ def _iterate(
     was_blocked = False
     while it < max_iter:
         it += 1
-        for j in range(n):
-            q_last[j] = q[j]
+        if was_blocked:  # the stop below compares a blocked pass with the one before
+            for j in range(n):
+                q_last[j] = q[j]
         _backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, gap)
         blocked, _ = _forward_pass(
             origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight, rest,
