@@ -1,4 +1,6 @@
-"""The IK's stop on settled blocked passes (``vofabrik.vo.STILL``) changes only the pass count."""
+"""The IK's stops: on settled blocked passes (``vofabrik.vo.STILL``), which changes only the
+pass count, and on a stuck chain (``stuck`` passes without a better configuration,
+``vofabrik.planner.STEP_STUCK`` in the planner's tries)."""
 
 from __future__ import annotations
 
@@ -12,9 +14,10 @@ from vofabrik.fabrik import node_lengths, place_chain
 
 
 def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
-    """``vo_solve``'s best configuration and ``found`` from all its passes, without the stop:
-    the passes run one by one from Python, with the solve's own rules for the best pass."""
-    (origins, axes, lo, hi, q_ref, q_init, target, tol, max_iter, window, tip_weight, rest,
+    """``vo_solve``'s best configuration, ``found`` and pass count from its passes run one by
+    one from Python, with the solve's own rules for the best pass and its other stops, but
+    without the ``STILL`` stop."""
+    (origins, axes, lo, hi, q_ref, q_init, target, tol, max_iter, stuck, window, tip_weight, rest,
      item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
      cover_start, cover_local, cover_r, inflate, link_r) = args  # fmt: skip
     n = axes.shape[0]
@@ -27,24 +30,29 @@ def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
     phis, deltas = np.empty(size), np.empty(size)
     sc = vo._scratch(obs_c, obs_r, size, cover_start, lo, hi)
     xyz, gap = np.ascontiguousarray(obs_c.T), np.empty(obs_r.shape[0])
-    best, best_q, found, since = np.inf, q_ref.copy(), False, 0
-    for _ in range(max_iter):
+    best, best_q, found, since, flat = np.inf, q_ref.copy(), False, 0, 0
+    it = 0
+    while it < max_iter:
+        it += 1
         vo._backward_pass(p, target, lengths, link_r, obs_c, obs_r, xyz, inflate, b, gap)
         blocked, _ = vo._forward_pass(
             origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight, rest,
             item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
             cover_start, cover_local, cover_r, cover_world, inflate, phis, deltas, sc,
         )  # fmt: skip
+        flat += found
         if blocked:
+            if flat >= stuck:
+                break
             continue
         d = p[n] - target
         r = float(np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]))
         since = 0 if r < best - tol * 1e-2 else since + 1
         if r < best:
-            best, best_q, found = r, q.copy(), True
-        if best <= tol or since >= 10:
+            best, best_q, found, flat = r, q.copy(), True, 0
+        if best <= tol or since >= 10 or flat >= stuck:
             break
-    return best_q, found
+    return best_q, found, it
 
 
 def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
@@ -68,6 +76,50 @@ def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
     assert sum(not o[3] for _, o in stopped) >= 3
     assert sum(int(a[8]) - int(o[1]) for a, o in stopped) >= 50
     for args, out in stopped:
-        q_all, found_all = _all_passes(args)
+        q_all, found_all, _ = _all_passes(args)
         assert found_all == bool(out[3])
         assert q_all.tobytes() == out[0].tobytes()
+
+
+def test_a_stuck_try_gives_up_and_the_stop_can_be_turned_off(monkeypatch):
+    """The wrapped start's slow steps make IK tries that find a configuration in their first
+    passes and then slide along what blocks them without improving it: with the planner's
+    ``STEP_STUCK`` they give up that many passes later (the next variant is tried), as passes
+    run one by one find; with ``stuck = max_iter`` (the batch IK's setting) the same solves run
+    on, and a stopped solve's result is the best of its passes so far."""
+    calls = []
+    real = vo.vo_solve
+
+    def recorded(*args):
+        out = real(*args)
+        calls.append((args, out))
+        return out
+
+    monkeypatch.setattr(planner, "FAST", False)
+    monkeypatch.setattr(vo, "vo_solve", recorded)
+    scene = dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None, max_steps=50)
+    vofabrik.plan(scene, fallback=False)
+    assert all(int(a[9]) == planner.STEP_STUCK for a, _ in calls)
+    stuck = []
+    for args, out in calls:
+        if not out[3] or out[2] <= args[7] or int(out[1]) >= int(args[8]):
+            continue  # nothing found, converged, or at the cap
+        q_all, found_all, _ = _all_passes(args)
+        assert found_all and q_all.tobytes() == out[0].tobytes()
+        off = list(args)
+        off[9] = off[8]  # the stop turned off
+        _, it_off, res_off, _ = real(*off)
+        if it_off > out[1]:
+            stuck.append((args, out, res_off))
+    # the stop is taken, and most such tries would have run to the cap without it
+    assert len(stuck) >= 10
+    assert sum(int(o[1]) for _, o, _ in stuck) + 10 * len(stuck) <= sum(
+        int(a[8]) for a, _, _ in stuck
+    )
+    for args, out, res_off in stuck:
+        # the first passes of the longer solve are the stopped solve's passes
+        prefix = list(args)
+        prefix[9], prefix[8] = prefix[8], int(out[1])
+        q_pre, _, res_pre, _ = real(*prefix)
+        assert q_pre.tobytes() == out[0].tobytes() and res_pre == out[2]
+        assert res_off <= out[2]

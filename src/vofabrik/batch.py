@@ -298,6 +298,7 @@ def _vo_one(
                     target,
                     tol,
                     max_iter,
+                    max_iter,  # no stop on a stuck chain: a query has no other try to go to
                     window,
                     weights[w],
                     0.0,

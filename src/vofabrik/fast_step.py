@@ -104,16 +104,16 @@ def first_velocity_step(
 ):
     """The step from ``q`` at time ``t`` towards ``goal`` along the usual path.
 
-    ``params``: the planner's scalars, ``(time step, max speed, margin, berth, tip step, tip gap,
-    tip radius, IK inflation, need, resolution, NEAR, near pad, step tolerance, rest, the warm
-    start's ratio)`` [s, m/s, m, ...]; ``iter_params``: ``(IK iterations, pull window)``;
-    ``variants`` ``(v, 2)``: the IK variants, (tip weight, relaxation), and ``scales`` ``(s,)``
-    the step fractions, tried for each fraction in turn (:data:`vofabrik.planner.VARIANTS`,
-    :data:`vofabrik.planner.STEP_SCALES`). ``ref_a, ref_b, superset``: the near cache
-    (:class:`vofabrik.planner._NearCache`), if ``have_cache``; with ``direct`` (and no valid
-    cache) the near spheres are queried directly from the grid
-    (:meth:`vofabrik.planner._Run.direct_near`); otherwise, when the cache is absent or stale,
-    a new one is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
+    ``params``: the planner's scalars, ``(time step, max speed, margin, berth, tip step, tip
+    gap, tip radius, IK inflation, need, resolution, NEAR, near pad, step tolerance, rest, the
+    warm start's ratio)`` [s, m/s, m, ...]; ``iter_params``: ``(IK iterations, pull window, the
+    stuck passes after which a try gives up)``; ``variants`` ``(v, 2)``: the IK variants, (tip
+    weight, relaxation), and ``scales`` ``(s,)`` the step fractions, tried for each fraction in
+    turn (:data:`vofabrik.planner.VARIANTS`, :data:`vofabrik.planner.STEP_SCALES`). ``ref_a,
+    ref_b, superset``: the near cache (:class:`vofabrik.planner._NearCache`), if ``have_cache``;
+    with ``direct`` (and no valid cache) the near spheres are queried directly from the grid
+    (:meth:`vofabrik.planner._Run.direct_near`); otherwise, when the cache is absent or stale, a
+    new one is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
     :class:`vofabrik.planner._Arrays`), as :meth:`vofabrik.planner._Run.step_near` makes it.
     ``warm``: the unrelaxed IK tries start from the warm start of a chain retracting along the
     line it was straight on (:meth:`vofabrik.planner._Run.warm_start` without extrapolation:
@@ -211,9 +211,9 @@ def first_velocity_step(
         q_init = _seed(origins, axes, q, lo, hi, tip, target, relax, warm and not off_line,
                        warm_ratio, q_prev, q_line, line_base, line_u, line_length)  # fmt: skip
         q_new, it, _, found = vo.vo_solve(
-            origins, axes, lo, hi, q, q_init, target, tol, iter_params[0], iter_params[1],
-            w, rest, item_start, item_kind, item_vec, item_len, item_rho, extent, oc, orr,
-            cover_start, cover_local, cover_r, inflate_ik, link_r,
+            origins, axes, lo, hi, q, q_init, target, tol, iter_params[0], iter_params[2],
+            iter_params[1], w, rest, item_start, item_kind, item_vec, item_len, item_rho, extent,
+            oc, orr, cover_start, cover_local, cover_r, inflate_ik, link_r,
         )  # fmt: skip
         tried_q[k], tried_it[k], tried_found[k] = q_new, it, found
         iters += it

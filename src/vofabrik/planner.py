@@ -86,6 +86,10 @@ STALL_STEPS = 25
 STEP_TOLERANCE = 1e-3
 #: FABRIK iterations per try of a step.
 STEP_ITERATIONS = 30
+#: A try of a step gives up after this many passes in a row that leave its best safe
+#: configuration as it was, once it has one (the next variant or step length is tried; see
+#: ``vo._iterate`` and ``docs/algorithm.md``).
+STEP_STUCK = 15
 #: Largest point motion between checked sub-steps [m].
 RESOLUTION = 0.002
 #: The IK phase considers the spheres within this distance of the arm at the step's start [m]
@@ -312,7 +316,7 @@ class _Run:
         )  # fmt: skip
         self._fast_variants = np.array(VARIANTS, dtype=np.float64)
         self._fast_scales = np.array(STEP_SCALES, dtype=np.float64)
-        self._fast_iters = np.array([STEP_ITERATIONS, PULL_WINDOW], dtype=np.int64)
+        self._fast_iters = np.array([STEP_ITERATIONS, PULL_WINDOW, STEP_STUCK], dtype=np.int64)
         self._near_cache: _NearCache | None = None
         #: the arrays of the last direct near query (see :meth:`direct_near`)
         self._direct_arr: _Arrays | None = None
@@ -593,6 +597,7 @@ class _Run:
             target,
             STEP_TOLERANCE,
             STEP_ITERATIONS,
+            STEP_STUCK,
             PULL_WINDOW,
             tip_weight,
             REST,

@@ -765,7 +765,7 @@ def _distance(x: np.ndarray, y: np.ndarray) -> float:
 
 @kernel
 def _iterate(
-    origins, axes, lo, hi, q_ref, q, target, tol, max_iter, window, tip_weight, rest,
+    origins, axes, lo, hi, q_ref, q, target, tol, max_iter, stuck, window, tip_weight, rest,
     item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
     cover_start, cover_local, cover_r, inflate, link_r,
     lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap, q_last,
@@ -778,12 +778,20 @@ def _iterate(
     Such passes converge geometrically on a fixed point, so the next ones would repeat the same
     blocked pass (unless a joint sat within about :data:`STILL` of unblocking), and a blocked
     pass changes neither the best configuration nor its residual; only the iteration count,
-    and the residual reported when nothing was found (the last pass's), differ."""
+    and the residual reported when nothing was found (the last pass's), differ.
+
+    And they stop after ``stuck`` passes in a row, blocked or not, that leave the best
+    configuration as it was, once there is one (ten unblocked passes that improve it by less
+    than a hundredth of ``tol`` already stop them): a chain that keeps sliding along what
+    blocks it, never settling and never unblocked with a better tip, would otherwise run to
+    ``max_iter``. Unlike the stop above this can change a result (a later pass may still have
+    improved it); ``stuck >= max_iter`` turns it off."""
     n = axes.shape[0]
     best = np.inf
     found = False
     it = 0
     since = 0
+    flat = 0
     was_blocked = False
     while it < max_iter:
         it += 1
@@ -797,7 +805,11 @@ def _iterate(
             cover_start, cover_local, cover_r, cover_world, inflate, phis, deltas, sc,
         )  # fmt: skip
         r = _distance(p[n], target)
+        if found:
+            flat += 1  # reset below when the pass improves the best
         if blocked > 0:
+            if flat >= stuck:
+                break
             if was_blocked:
                 moved = 0.0
                 for j in range(n):
@@ -816,7 +828,8 @@ def _iterate(
                 for j in range(n):
                     best_q[j] = q[j]
                 found = True
-            if best <= tol or since >= 10:
+                flat = 0
+            if best <= tol or since >= 10 or flat >= stuck:
                 break
     if not found:
         best = _distance(p[n], target)
@@ -834,6 +847,7 @@ def vo_solve(
     target,
     tol,
     max_iter,
+    stuck,
     window,
     tip_weight,
     rest,
@@ -855,7 +869,9 @@ def vo_solve(
 
     ``q_ref`` is the configuration at the start of the step (its angles pick each joint's free
     piece); the iterations start from ``q_init`` (usually ``q_ref``; a bent seed breaks the
-    symmetry of a straight chain, see :func:`vofabrik.seed.straight_seed`).
+    symmetry of a straight chain, see :func:`vofabrik.seed.straight_seed`). The passes stop at
+    ``tol`` [m], at ``max_iter``, or after ``stuck`` passes in a row without a better safe
+    configuration once there is one (``stuck >= max_iter``: never; see :func:`_iterate`).
 
     Returns:
         ``(q, iterations, residual, found)``: the best safe configuration found (``q_ref`` when
@@ -880,7 +896,7 @@ def vo_solve(
     gap = np.empty(obs_r.shape[0])
     q_last = np.empty(n)
     it, best, found = _iterate(
-        origins, axes, lo, hi, q_ref, q, target, tol, max_iter, window, tip_weight, rest,
+        origins, axes, lo, hi, q_ref, q, target, tol, max_iter, stuck, window, tip_weight, rest,
         item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
         cover_start, cover_local, cover_r, inflate, link_r,
         lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap, q_last,
