@@ -7,8 +7,8 @@ only ``--json`` if given and leaves the doc alone.
 
 * **Step time**: ``vofabrik.plan`` on ``cavity-extended`` and ``cavity-wrapped``, numba limited
   to one thread (the planner is single-threaded anyway); each step's ``compute_time`` (the
-  planner's own figure, every fall-back try included), pooled over the runs, after a warm-up run
-  that loads the numba cache.
+  planner's own figure, every fall-back try included), pooled over the runs, after a whole
+  warm-up plan that loads the numba cache (or compiles it in a fresh clone).
 * **Cold start**: a fresh ``python3`` process (numba cache present) imports vofabrik, loads the
   scene and plans one step; the times inside the process and the whole process's wall time.
 * **Batch IK**: :func:`vofabrik.solve_ik_batch` on seeded targets with 1 thread and with every
@@ -73,7 +73,10 @@ def plan_times(name: str, repeats: int, smoke: bool) -> dict[str, Any]:
     scene = vofabrik.load_scene(name)
     if smoke:
         scene = replace(scene, goals=scene.goals[:1], max_steps=3)
-    vofabrik.plan(replace(scene, goals=scene.goals[:1], max_steps=2))  # warm-up: numba cache
+    # warm-up: a whole plan, so that every kernel the timed runs call is loaded from the numba
+    # cache, or compiled when there is none (a two-step warm-up left kernels first used later,
+    # as in the wrapped start's held steps, to compile inside a timed step: 1.9 s, fresh clone)
+    vofabrik.plan(scene)
     times: list[float] = []
     runs = []
     for _ in range(repeats):

@@ -14,9 +14,9 @@ from vofabrik.fabrik import node_lengths, place_chain
 
 
 def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
-    """``vo_solve``'s best configuration, ``found`` and pass count from its passes run one by
-    one from Python, with the solve's own rules for the best pass and its other stops, but
-    without the ``STILL`` stop."""
+    """``vo_solve``'s best configuration and ``found`` from its passes run one by one from
+    Python, with the solve's own rules for the best pass and its other stops, but without the
+    ``STILL`` stop."""
     (origins, axes, lo, hi, q_ref, q_init, target, tol, max_iter, stuck, window, tip_weight, rest,
      item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
      cover_start, cover_local, cover_r, inflate, link_r) = args  # fmt: skip
@@ -52,7 +52,7 @@ def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
             best, best_q, found, flat = r, q.copy(), True, 0
         if best <= tol or since >= 10 or flat >= stuck:
             break
-    return best_q, found, it
+    return best_q, found
 
 
 def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
@@ -76,7 +76,7 @@ def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
     assert sum(not o[3] for _, o in stopped) >= 3
     assert sum(int(a[8]) - int(o[1]) for a, o in stopped) >= 50
     for args, out in stopped:
-        q_all, found_all, _ = _all_passes(args)
+        q_all, found_all = _all_passes(args)
         assert found_all == bool(out[3])
         assert q_all.tobytes() == out[0].tobytes()
 
@@ -104,7 +104,7 @@ def test_a_stuck_try_gives_up_and_the_stop_can_be_turned_off(monkeypatch):
     for args, out in calls:
         if not out[3] or out[2] <= args[7] or int(out[1]) >= int(args[8]):
             continue  # nothing found, converged, or at the cap
-        q_all, found_all, _ = _all_passes(args)
+        q_all, found_all = _all_passes(args)
         assert found_all and q_all.tobytes() == out[0].tobytes()
         off = list(args)
         off[9] = off[8]  # the stop turned off
