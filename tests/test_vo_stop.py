@@ -55,10 +55,9 @@ def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
     return best_q, found
 
 
-def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
-    """The wrapped start's first steps make IK tries whose passes stay blocked while the chain
-    settles (at the planner's 30-pass cap before the stop): they now stop early, and running
-    every pass gives the same configuration and the same ``found``."""
+def _wrapped_solves(monkeypatch, steps: int) -> list[tuple[tuple, tuple]]:
+    """Every ``vo_solve`` call, ``(args, result)``, of the wrapped start's first ``steps``
+    steps without a fallback, all through the Python path."""
     calls = []
     real = vo.vo_solve
 
@@ -69,8 +68,16 @@ def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
 
     monkeypatch.setattr(planner, "FAST", False)  # every solve through the Python path
     monkeypatch.setattr(vo, "vo_solve", recorded)
-    scene = dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None, max_steps=13)
-    vofabrik.plan(scene, fallback=False)
+    scene = vofabrik.load_scene("cavity-wrapped")
+    vofabrik.plan(dataclasses.replace(scene, fallback=None, max_steps=steps), fallback=False)
+    return calls
+
+
+def test_a_settled_blocked_solve_stops_with_the_same_result(monkeypatch):
+    """The wrapped start's first steps make IK tries whose passes stay blocked while the chain
+    settles (at the planner's 30-pass cap before the stop): they now stop early, and running
+    every pass gives the same configuration and the same ``found``."""
+    calls = _wrapped_solves(monkeypatch, 13)
     stopped = [(a, o) for a, o in calls if o[1] < a[8] and (not o[3] or o[2] > a[7])]
     # the stop is taken (a solve that found nothing can end early by it alone)
     assert sum(not o[3] for _, o in stopped) >= 3
@@ -87,18 +94,8 @@ def test_a_stuck_try_gives_up_and_the_stop_can_be_turned_off(monkeypatch):
     ``STEP_STUCK`` they give up that many passes later (the next variant is tried), as passes
     run one by one find; with ``stuck = max_iter`` (the batch IK's setting) the same solves run
     on, and a stopped solve's result is the best of its passes so far."""
-    calls = []
     real = vo.vo_solve
-
-    def recorded(*args):
-        out = real(*args)
-        calls.append((args, out))
-        return out
-
-    monkeypatch.setattr(planner, "FAST", False)
-    monkeypatch.setattr(vo, "vo_solve", recorded)
-    scene = dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None, max_steps=50)
-    vofabrik.plan(scene, fallback=False)
+    calls = _wrapped_solves(monkeypatch, 50)
     assert all(int(a[9]) == planner.STEP_STUCK for a, _ in calls)
     stuck = []
     for args, out in calls:
