@@ -73,6 +73,21 @@ def _wait(cond, timeout: float = 30.0, every: float = 0.2) -> bool:
     return bool(cond())
 
 
+def _settled(read, still: float = 0.5, timeout: float = 15.0) -> np.ndarray:
+    """``read()`` once it has returned the same value for ``still`` seconds (or at
+    ``timeout``)."""
+    end = time.monotonic() + timeout
+    value, since = read(), time.monotonic()
+    while time.monotonic() < end:
+        time.sleep(0.1)
+        now = read()
+        if not np.array_equal(now, value):
+            value, since = now, time.monotonic()
+        elif time.monotonic() - since >= still:
+            break
+    return value
+
+
 def _pixel(camera, point) -> np.ndarray:
     """Where ``point`` (world, [m]) appears on the page, from the camera viser reports: OpenCV
     convention (+z forward, +y down), vertical field of view, canvas filling the page."""
@@ -155,9 +170,13 @@ def test_page_shows_the_arm_and_the_slider_scrubs_it(browser, tmp_path):
             page.mouse.move(*(grab + (drop - grab) * k / 10))
         page.mouse.up()
         assert _wait(lambda: v.goals[0][0] > goal[0] + 0.03), f"goal 0 is at {v.goals[0]}"
-        moved = v.goals[0]
-        np.testing.assert_allclose(moved[1:], goal[1:], atol=1e-6)  # along the arrow only
         page.get_by_text("goals 0 moved").wait_for(timeout=10_000)
+        # the drag's last updates can reach the server after the first one past the mark (a
+        # re-plan once took the goal 11 mm beyond the position read here): the goal counts as
+        # moved once it has stayed put for half a second
+        moved = _settled(lambda: np.array(v.goals[0], dtype=float))
+        assert moved[0] > goal[0] + 0.03, f"goal 0 is at {moved}"
+        np.testing.assert_allclose(moved[1:], goal[1:], atol=1e-6)  # along the arrow only
 
         # the Re-plan button plans the scene with the moved goal (here a stand-in planner)
         page.get_by_role("button", name="Re-plan").click()
