@@ -24,7 +24,7 @@ from vofabrik import motion_check, safety, tip_vo, vo
 from vofabrik.kernel import kernel
 from vofabrik.near import capsule_segments, filter_superset
 from vofabrik.robot.kinematics import points
-from vofabrik.seed import _straight_line, on_line, warm_guess
+from vofabrik.seed import _straight_line, on_line, relaxed, warm_guess
 
 #: :func:`first_velocity_step`'s outcomes: the step moved; the step left the usual path.
 MOVED = 0
@@ -260,17 +260,10 @@ def _seed(
     line_base, line_u, line_length,
 ):  # fmt: skip
     """The first chain of an IK try, as :meth:`vofabrik.planner._Run.ik` picks it for a chain
-    that is not straight: ``q`` relaxed by ``relax`` (ramped towards the tip if positive, the
-    base if negative, clipped to ``[lo, hi]``), else the warm start's guess while ``warm``
-    (the chain retracting along its line), else ``q``."""
-    n = q.shape[0]
+    that is not straight: ``q`` relaxed by ``relax`` (:func:`vofabrik.seed.relaxed`), else the
+    warm start's guess while ``warm`` (the chain retracting along its line), else ``q``."""
     if relax != 0.0:
-        out = np.empty(n)
-        a = abs(relax)
-        for j in range(n):
-            ramp = (j + 1) / n if relax > 0.0 else (n - j) / n
-            out[j] = min(max(q[j] * (1.0 - a * ramp), lo[j]), hi[j])
-        return out
+        return relaxed(q, lo, hi, relax)
     if warm:
         return warm_guess(
             origins, axes, q_prev, q, lo, hi, tip, target, warm_ratio, False,

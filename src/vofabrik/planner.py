@@ -581,10 +581,7 @@ class _Run:
             q_init = seed.straight_seed(r, q, lo, hi, seed.shortening(st.straight, target))
             self._line = (np.array(q, dtype=np.float64), st.straight)
         elif relax != 0.0:
-            ramp = np.arange(1, len(q) + 1) / len(q)
-            if relax < 0.0:
-                ramp = ramp[::-1]
-            q_init = np.clip(q * (1.0 - abs(relax) * ramp), lo, hi)
+            q_init = seed.relaxed(q, lo, hi, relax)
         elif self._prior is not None and (WARM_EXTRAPOLATE or self._line is not None):
             q_init = self.warm_start(st, self._prior, target)
         return vo.vo_solve(
@@ -732,7 +729,7 @@ class _Run:
         Python path to take instead of solving them again (rejected: the try fails the step's
         tests, as the Python path would find), else an empty tuple."""
         cache, a = self._near_cache, self.arr
-        if not FAST or self.relieve or len(a.moving) or VARIANTS[0][1] != 0.0:
+        if not FAST or self.relieve or len(a.moving):
             return None, ()
         if WARM_EXTRAPOLATE and self._prior is not None:
             return None, ()  # the IK would start from the extrapolating warm start's guess
@@ -885,10 +882,7 @@ class _OrientedRun(_Run):
         if seed.is_straight_retraction(st.points, kt.target):
             q_init = seed.straight_seed(r, q, lo, hi)
         elif relax != 0.0:
-            ramp = np.arange(1, len(q) + 1) / len(q)
-            if relax < 0.0:
-                ramp = ramp[::-1]
-            q_init = np.clip(q * (1.0 - abs(relax) * ramp), lo, hi)
+            q_init = seed.relaxed(q, lo, hi, relax)
         return vo_orient.oriented_solve(
             r.origins,
             r.axes,

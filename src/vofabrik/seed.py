@@ -162,6 +162,21 @@ def _room(
 
 
 @njit(cache=True)
+def relaxed(q: np.ndarray, lo: np.ndarray, hi: np.ndarray, relax: float) -> np.ndarray:
+    """``q`` ``(n,)`` [rad] relaxed towards the straight chain: joint ``j`` scaled by
+    ``1 - |relax| (j + 1) / n`` (ramped towards the tip) when ``relax > 0``, by
+    ``1 - |relax| (n - j) / n`` (towards the base) when negative, clipped to ``[lo, hi]``: the
+    seed of the planner's relaxed IK variants (:data:`vofabrik.planner.VARIANTS`)."""
+    n = q.shape[0]
+    out = np.empty(n)
+    a = abs(relax)
+    for j in range(n):
+        ramp = (j + 1) / n if relax > 0.0 else (n - j) / n
+        out[j] = min(max(q[j] * (1.0 - a * ramp), lo[j]), hi[j])
+    return out
+
+
+@njit(cache=True)
 def extrapolated(q_prev: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The last step's motion ``q_prev → q`` repeated: ``q + (q - q_prev)`` clipped to the step's
     range ``[lo, hi]`` (all ``(n,)`` [rad])."""
