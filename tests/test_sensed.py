@@ -200,6 +200,24 @@ def test_voxel_cover_holds_every_point(rng, voxel: float):
     assert np.array_equal(centres, (np.unique(key.astype(np.int64), axis=0) + 0.5) * voxel)
 
 
+@pytest.mark.parametrize("voxel", [0.05, 1 / 3, 0.07, 2.5e-3])
+@pytest.mark.parametrize("far", [0, 37_000])
+def test_voxel_indices_are_the_divisions_even_next_to_faces(rng, voxel: float, far: int):
+    # the kernel multiplies by 1 / voxel unless a product is too near an integer; coordinates a
+    # few ulps either side of voxel faces, among them some whose product and quotient have
+    # different floors, and clouds with none near a face (the multiplied path alone)
+    near = np.arange(far - 20, far + 20) * voxel  # a box of voxels small enough to mark
+    near = (near[:, None] + np.arange(-3, 4)[None, :] * np.spacing(near)[:, None]).ravel()
+    split = near[np.floor(near * (1.0 / voxel)) != np.floor(near / voxel)]
+    assert len(split) > 0
+    faces = rng.choice(np.concatenate([near, split]), (3000, 3))
+    inside = rng.uniform(far - 20, far + 20, (2000, 3)) * voxel
+    for pts in (faces, inside, np.concatenate([inside, split[:1, None].repeat(3, 1)])):
+        ref = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0)
+        assert np.array_equal(occupied_voxels(pts, voxel), ref)
+        assert np.array_equal(voxel_spheres(pts, 0.0, voxel)[0], (ref + 0.5) * voxel)
+
+
 def test_voxel_cover_far_spread_falls_back(rng):
     pts = rng.normal(0.0, 1e9, (100, 3))
     assert np.array_equal(

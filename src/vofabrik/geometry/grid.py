@@ -81,13 +81,15 @@ def build_pair(
 @kernel
 def _bounds(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
     """Lower ``lo`` and raise ``hi`` ``(3,)`` to the bounds of ``points`` ``(k, 3)`` [m]."""
-    for i in range(points.shape[0]):
-        for r in range(3):
-            v = points[i, r]
-            if v < lo[r]:
-                lo[r] = v
-            if v > hi[r]:
-                hi[r] = v
+    x0, y0, z0 = lo[0], lo[1], lo[2]
+    x1, y1, z1 = hi[0], hi[1], hi[2]
+    for i in range(points.shape[0]):  # in scalars: no stores in the loop
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        x0, x1 = min(x0, x), max(x1, x)
+        y0, y1 = min(y0, y), max(y1, y)
+        z0, z1 = min(z0, z), max(z1, z)
+    lo[0], lo[1], lo[2] = x0, y0, z0
+    hi[0], hi[1], hi[2] = x1, y1, z1
 
 
 @kernel

@@ -19,6 +19,12 @@ DENSE_MIN = 1 << 16
 LINEAR_MAX = 2.0**62
 
 
+#: Relative bound on ``|fl(x * fl(1 / v)) - x / v|`` (two roundings, ``2u + u²`` with
+#: ``u = 2**-53``), with a factor of two to spare: within it of an integer, the product's floor
+#: may differ from the quotient's (see :func:`_marks`).
+_MUL_TOL = 5e-16
+
+
 @njit(cache=True)
 def _key(p: np.ndarray, i: int, voxel: float, lo: np.ndarray, dims: np.ndarray) -> np.int64:
     """Linear key of point ``p[i]``'s voxel in the box of voxels from ``lo``, ``dims`` per axis."""
@@ -29,66 +35,160 @@ def _key(p: np.ndarray, i: int, voxel: float, lo: np.ndarray, dims: np.ndarray) 
 
 
 @njit(cache=True)
-def _keys(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
-    """The occupied voxels of ``points`` ``(k, 3)`` [m] (``k >= 1``) as ascending linear keys
-    over the points' bounding box of voxels: ``(ok, keys, lo, dims)``, ``lo`` the box's lowest
-    voxel index and ``dims`` its voxels per axis (``ok`` False: too large a box, no keys).
+def _box(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray, np.ndarray]:
+    """The box of voxels that holds ``points`` ``(k, 3)`` [m] (``k >= 1``): ``(ok, lo, dims)``,
+    ``lo`` its lowest voxel index, ``dims`` its voxels per axis; ``ok`` False when it has more
+    than :data:`LINEAR_MAX` voxels (no 64-bit linear keys).
 
-    The box comes from the extreme coordinates (``floor(p / voxel)`` is monotone in ``p``): a
-    first pass without divisions, which also brings a fresh frame's points into the cache."""
-    n = points.shape[0]
-    lo_p = points[0].copy()
-    hi_p = points[0].copy()
-    for i in range(1, n):
-        for r in range(3):
-            v = points[i, r]
-            if v < lo_p[r]:
-                lo_p[r] = v
-            if v > hi_p[r]:
-                hi_p[r] = v
+    From the extreme coordinates (``floor(p / voxel)`` is monotone in ``p``): a pass without
+    divisions, in scalars (no stores), which also brings a fresh frame's points into the cache."""
+    x0 = x1 = points[0, 0]
+    y0 = y1 = points[0, 1]
+    z0 = z1 = points[0, 2]
+    for i in range(1, points.shape[0]):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        x0, x1 = min(x0, x), max(x1, x)
+        y0, y1 = min(y0, y), max(y1, y)
+        z0, z1 = min(z0, z), max(z1, z)
     lo = np.empty(3, dtype=np.int64)
     hi = np.empty(3, dtype=np.int64)
-    for r in range(3):
-        lo[r] = np.int64(np.floor(lo_p[r] / voxel))
-        hi[r] = np.int64(np.floor(hi_p[r] / voxel))
+    for r, (a, b) in enumerate(((x0, x1), (y0, y1), (z0, z1))):
+        lo[r] = np.int64(np.floor(a / voxel))
+        hi[r] = np.int64(np.floor(b / voxel))
     span = 1.0
     for r in range(3):
         span *= float(hi[r] - lo[r]) + 1.0
-    dims = hi - lo + 1
-    if not span < LINEAR_MAX:
-        return False, np.zeros(0, dtype=np.int64), lo, dims
+    return span < LINEAR_MAX, lo, hi - lo + 1
+
+
+@njit(cache=True)
+def _dense(points: np.ndarray, dims: np.ndarray) -> bool:
+    """Whether a box of ``dims`` voxels is small enough for a mark array over it, for ``points``."""
+    return dims[0] * dims[1] * dims[2] <= DENSE_PER_POINT * points.shape[0] + DENSE_MIN
+
+
+@njit(cache=True)
+def _marks(
+    points: np.ndarray, voxel: float, lo: np.ndarray, dims: np.ndarray
+) -> tuple[np.ndarray, int]:
+    """A mark (1) for each occupied voxel of the box ``lo``, ``dims`` ``(cells,)`` uint8 (linear
+    keys, z fastest) and the number of them.
+
+    Each index is first taken as ``floor(p * (1 / voxel))``, with no branches (a point's voxel
+    seen before or not is a coin toss); if any product lies so near an integer that its floor
+    may differ from ``floor(p / voxel)``'s (:data:`_MUL_TOL`, with the box's largest index for
+    ``|f|``), the marks are made again by division: exactly the division's voxels (a division
+    costs several multiplications, and three a point were most of the cover's time). A product's
+    floor is off by at most one, so the first marks stay within ``pad`` cells of the box."""
+    inv = 1.0 / voxel
     cells = dims[0] * dims[1] * dims[2]
-    if cells <= DENSE_PER_POINT * n + DENSE_MIN:
-        # without branches on the marks (a point's voxel seen before or not is a coin toss)
-        mark = np.zeros(cells, dtype=np.uint8)
-        count = 0
-        for i in range(n):
-            key = _key(points, i, voxel, lo, dims)
-            count += 1 - mark[key]
-            mark[key] = 1
-        buf = np.empty(count + 1, dtype=np.int64)
-        j = 0
-        for k in range(cells):
-            buf[j] = k
-            j += mark[k]
-        uniq = buf[:count]
-    else:
-        keys = np.empty(n, dtype=np.int64)
-        for i in range(n):
-            keys[i] = _key(points, i, voxel, lo, dims)
-        srt = np.sort(keys)
-        count = 1
-        for i in range(1, n):
-            if srt[i] != srt[i - 1]:
-                count += 1
-        uniq = np.empty(count, dtype=np.int64)
-        uniq[0] = srt[0]
-        j = 1
-        for i in range(1, n):
-            if srt[i] != srt[i - 1]:
-                uniq[j] = srt[i]
-                j += 1
-    return True, uniq, lo, dims
+    pad = dims[1] * dims[2] + dims[2] + 1
+    big = 1.0
+    for r in range(3):
+        big = max(big, abs(float(lo[r])), abs(float(lo[r] + dims[r])))
+    tol = (big + 2.0) * _MUL_TOL
+    top = 1.0 - tol
+    l0, l1, l2 = lo[0], lo[1], lo[2]
+    d1, d2 = dims[1], dims[2]
+    marks = np.zeros(cells + 2 * pad, dtype=np.uint8)
+    count = 0
+    near = False
+    for i in range(points.shape[0]):
+        f0, f1, f2 = points[i, 0] * inv, points[i, 1] * inv, points[i, 2] * inv
+        k0, k1, k2 = np.floor(f0), np.floor(f1), np.floor(f2)
+        e0, e1, e2 = f0 - k0, f1 - k1, f2 - k2
+        near |= not ((min(e0, min(e1, e2)) > tol) & (max(e0, max(e1, e2)) < top))  # or NaN
+        key = pad + ((np.int64(k0) - l0) * d1 + np.int64(k1) - l1) * d2 + np.int64(k2) - l2
+        count += 1 - marks[key]
+        marks[key] = 1
+    if not near:
+        return marks[pad : pad + cells], count
+    mark = np.zeros(cells, dtype=np.uint8)
+    count = 0
+    for i in range(points.shape[0]):
+        key = _key(points, i, voxel, lo, dims)
+        count += 1 - mark[key]
+        mark[key] = 1
+    return mark, count
+
+
+@njit(cache=True)
+def _sorted_keys(points: np.ndarray, voxel: float, lo: np.ndarray, dims: np.ndarray) -> np.ndarray:
+    """The occupied voxels' linear keys in the box ``lo``, ``dims``, ascending, each once (by a
+    sort: for boxes too large to mark)."""
+    n = points.shape[0]
+    keys = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        keys[i] = _key(points, i, voxel, lo, dims)
+    srt = np.sort(keys)
+    count = 1
+    for i in range(1, n):
+        if srt[i] != srt[i - 1]:
+            count += 1
+    uniq = np.empty(count, dtype=np.int64)
+    uniq[0] = srt[0]
+    j = 1
+    for i in range(1, n):
+        if srt[i] != srt[i - 1]:
+            uniq[j] = srt[i]
+            j += 1
+    return uniq
+
+
+@njit(cache=True)
+def _scan(
+    mark: np.ndarray, lo: np.ndarray, dims: np.ndarray, out: np.ndarray, scale: float, shift: float
+) -> None:
+    """Write ``(index + shift) * scale`` of each voxel marked in ``mark`` into ``out``, in order
+    of linear keys. Every voxel's row is written and kept only if marked (no branches), so
+    ``out`` has one row more than the marks."""
+    j = 0
+    key = 0
+    for a in range(dims[0]):
+        x = (float(a + lo[0]) + shift) * scale
+        for b in range(dims[1]):
+            y = (float(b + lo[1]) + shift) * scale
+            for c in range(dims[2]):
+                out[j, 0] = x
+                out[j, 1] = y
+                out[j, 2] = (float(c + lo[2]) + shift) * scale
+                j += mark[key]
+                key += 1
+
+
+@njit(cache=True)
+def _decode(
+    uniq: np.ndarray, lo: np.ndarray, dims: np.ndarray, out: np.ndarray, scale: float, shift: float
+) -> None:
+    """:func:`_scan` for keys ``uniq`` (ascending) instead of marks."""
+    for j in range(uniq.shape[0]):
+        k = uniq[j]
+        out[j, 2] = (float(k % dims[2] + lo[2]) + shift) * scale
+        k //= dims[2]
+        out[j, 1] = (float(k % dims[1] + lo[1]) + shift) * scale
+        out[j, 0] = (float(k // dims[1] + lo[0]) + shift) * scale
+
+
+@njit(cache=True)
+def _voxels(
+    points: np.ndarray, voxel: float, scale: float, shift: float
+) -> tuple[bool, np.ndarray]:
+    """``(index + shift) * scale`` ``(v, 3)`` for each voxel that holds any of ``points``, in
+    lexicographic order of the indices; ``ok`` False (no rows) for an astronomical box."""
+    if points.shape[0] == 0:
+        return True, np.zeros((0, 3))
+    ok, lo, dims = _box(points, voxel)
+    if not ok:
+        return False, np.zeros((0, 3))
+    if _dense(points, dims):
+        mark, count = _marks(points, voxel, lo, dims)
+        out = np.empty((count + 1, 3))
+        _scan(mark, lo, dims, out, scale, shift)
+        return True, out[:count]
+    uniq = _sorted_keys(points, voxel, lo, dims)
+    out = np.empty((uniq.shape[0], 3))
+    _decode(uniq, lo, dims, out, scale, shift)
+    return True, out
 
 
 @njit(cache=True)
@@ -99,16 +199,11 @@ def occupied(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray]:
     box spans more than :data:`LINEAR_MAX` voxels (no 64-bit linear keys). The caller keeps
     ``|p| / voxel`` below ``2**52`` (see ``obstacles._voxel_range``).
     """
-    if points.shape[0] == 0:
-        return True, np.zeros((0, 3), dtype=np.int64)
-    ok, uniq, lo, dims = _keys(points, voxel)
-    out = np.empty((uniq.shape[0], 3), dtype=np.int64)
-    for j in range(uniq.shape[0]):
-        k = uniq[j]
-        out[j, 2] = k % dims[2] + lo[2]
-        k //= dims[2]
-        out[j, 1] = k % dims[1] + lo[1]
-        out[j, 0] = k // dims[1] + lo[0]
+    ok, idx = _voxels(points, voxel, 1.0, 0.0)
+    out = np.empty((idx.shape[0], 3), dtype=np.int64)
+    for j in range(idx.shape[0]):
+        for r in range(3):
+            out[j, r] = np.int64(idx[j, r])
     return ok, out
 
 
@@ -117,17 +212,7 @@ def centres(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray]:
     """Centres ``(v, 3)`` [m] of the voxels that hold any of ``points`` ``(k, 3)`` [m], in the
     order of :func:`occupied`: ``(index + 0.5) * voxel``, the same values as computing that from
     :func:`occupied`'s indices in numpy, without the intermediate arrays. ``ok`` as there."""
-    if points.shape[0] == 0:
-        return True, np.zeros((0, 3))
-    ok, uniq, lo, dims = _keys(points, voxel)
-    out = np.empty((uniq.shape[0], 3))
-    for j in range(uniq.shape[0]):
-        k = uniq[j]
-        out[j, 2] = (float(k % dims[2] + lo[2]) + 0.5) * voxel
-        k //= dims[2]
-        out[j, 1] = (float(k % dims[1] + lo[1]) + 0.5) * voxel
-        out[j, 0] = (float(k // dims[1] + lo[0]) + 0.5) * voxel
-    return ok, out
+    return _voxels(points, voxel, voxel, 0.5)
 
 
 def occupied_voxels(points: np.ndarray, voxel: float) -> np.ndarray:
