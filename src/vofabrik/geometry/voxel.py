@@ -74,15 +74,13 @@ def _marks(
     """A mark (1) for each occupied voxel of the box ``lo``, ``dims`` ``(cells,)`` uint8 (linear
     keys, z fastest) and the number of them.
 
-    Each index is first taken as ``floor(p * (1 / voxel))``, with no branches (a point's voxel
-    seen before or not is a coin toss); if any product lies so near an integer that its floor
-    may differ from ``floor(p / voxel)``'s (:data:`_MUL_TOL`, with the box's largest index for
-    ``|f|``), the marks are made again by division: exactly the division's voxels (a division
-    costs several multiplications, and three a point were most of the cover's time). A product's
-    floor is off by at most one, so the first marks stay within ``pad`` cells of the box."""
+    Each index is taken as ``floor(p * (1 / voxel))`` unless that product lies so near an integer
+    that its floor may differ from ``floor(p / voxel)``'s (:data:`_MUL_TOL`, with the box's
+    largest index for ``|f|``); then by the division: exactly the division's voxels (a division
+    costs several multiplications, and three a point were most of the cover's time). The marks
+    are set without branches (a point's voxel seen before or not is a coin toss)."""
     inv = 1.0 / voxel
-    cells = dims[0] * dims[1] * dims[2]
-    pad = dims[1] * dims[2] + dims[2] + 1
+    mark = np.zeros(dims[0] * dims[1] * dims[2], dtype=np.uint8)
     big = 1.0
     for r in range(3):
         big = max(big, abs(float(lo[r])), abs(float(lo[r] + dims[r])))
@@ -90,23 +88,15 @@ def _marks(
     top = 1.0 - tol
     l0, l1, l2 = lo[0], lo[1], lo[2]
     d1, d2 = dims[1], dims[2]
-    marks = np.zeros(cells + 2 * pad, dtype=np.uint8)
     count = 0
-    near = False
     for i in range(points.shape[0]):
-        f0, f1, f2 = points[i, 0] * inv, points[i, 1] * inv, points[i, 2] * inv
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        f0, f1, f2 = x * inv, y * inv, z * inv
         k0, k1, k2 = np.floor(f0), np.floor(f1), np.floor(f2)
         e0, e1, e2 = f0 - k0, f1 - k1, f2 - k2
-        near |= not ((min(e0, min(e1, e2)) > tol) & (max(e0, max(e1, e2)) < top))  # or NaN
-        key = pad + ((np.int64(k0) - l0) * d1 + np.int64(k1) - l1) * d2 + np.int64(k2) - l2
-        count += 1 - marks[key]
-        marks[key] = 1
-    if not near:
-        return marks[pad : pad + cells], count
-    mark = np.zeros(cells, dtype=np.uint8)
-    count = 0
-    for i in range(points.shape[0]):
-        key = _key(points, i, voxel, lo, dims)
+        if not ((min(e0, min(e1, e2)) > tol) & (max(e0, max(e1, e2)) < top)):  # rare (or NaN)
+            k0, k1, k2 = np.floor(x / voxel), np.floor(y / voxel), np.floor(z / voxel)
+        key = ((np.int64(k0) - l0) * d1 + np.int64(k1) - l1) * d2 + np.int64(k2) - l2
         count += 1 - mark[key]
         mark[key] = 1
     return mark, count
