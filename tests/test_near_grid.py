@@ -149,3 +149,27 @@ def test_filter_superset_refuses_a_stale_superset():
         planner.NEAR, ref_a, ref_b, sup, near.PAD,
     )  # fmt: skip
     assert not valid and len(idx) == 0
+
+
+@pytest.mark.parametrize("cell", [0.1, 0.15, 1 / 3])
+def test_each_sphere_s_cell_holds_its_centre_to_within_rounding(cell):
+    # the grid keys by multiplying with 1 / cell: next to a cell face a centre may fall in the
+    # neighbouring cell, but only by rounding, far inside the queries' 1e-9 m slack
+    from vofabrik.geometry import grid
+
+    rng = np.random.default_rng(2)
+    lattice = (rng.integers(-40, 40, (3000, 3)) * cell).astype(np.float64)
+    lattice[:5] = 0.0  # the corner itself
+    jitter = lattice + rng.integers(-2, 3, lattice.shape) * np.spacing(lattice)
+    close = lattice + rng.uniform(-1e-9, 1e-9, lattice.shape)  # off the faces by more than that
+    spread = rng.uniform(-4.0, 4.0, (1000, 3))
+    for centres in (lattice, jitter, close, spread, np.concatenate([lattice, spread])):
+        geo, start, items, used = grid.build(centres, cell)
+        dims = geo[3:].astype(np.int64)
+        cells = np.repeat(np.arange(len(start) - 1), np.diff(start))
+        idx = np.stack(np.unravel_index(cells, tuple(dims)), axis=1)
+        low = geo[:3] + idx * used
+        inside = (centres[items] >= low - 1e-12) & (centres[items] <= low + used + 1e-12)
+        edge = (idx == dims - 1) & (centres[items] >= low)  # the last cell takes the far face
+        assert np.all(inside | edge)
+        assert np.array_equal(np.sort(items), np.arange(len(centres)))

@@ -183,19 +183,25 @@ def _with_sensed(scene: Scene, base: _Arrays, centers: np.ndarray, radii: np.nda
     geo, start, items, cell = grid.build_pair(
         base.static_centers, base.static, centers, m, GRID_CELL
     )
+    if len(base.moving):
+        velocities = np.concatenate([base.velocities, np.zeros((k, 3))])
+        static = np.concatenate([base.static, np.arange(m, m + k)])
+        static_centers = np.concatenate([base.static_centers, centers])
+    else:  # all static: the same values without two of the copies
+        velocities, static, static_centers = np.zeros((m + k, 3)), np.arange(m + k), all_c
     return _Arrays(
         cm=base.cm,
         centers=all_c,
         radii=np.concatenate([base.radii, radii]),
-        velocities=np.concatenate([base.velocities, np.zeros((k, 3))]),
+        velocities=velocities,
         moving=base.moving,
         grid_geo=geo,
         grid_start=start,
         grid_items=items,
         grid_cell=float(cell),
         static_r_max=max(base.static_r_max, float(radii.max(initial=0.0))),
-        static=np.concatenate([base.static, np.arange(m, m + k)]),
-        static_centers=np.concatenate([base.static_centers, centers]),
+        static=static,
+        static_centers=static_centers,
     )
 
 

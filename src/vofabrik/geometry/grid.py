@@ -95,11 +95,19 @@ def _bounds(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
 @kernel
 def _keys(points, lo, dims, cell, key, at, count) -> None:
     """The cell of each of ``points`` ``(k, 3)`` into ``key[at:at + k]``, counted in
-    ``count[cell + 1]``."""
+    ``count[cell + 1]``: per axis ``(p - lo) * (1 / cell)`` truncated, clamped to the grid.
+
+    By multiplying, not dividing (three divisions a sphere were a third of a sensor frame's
+    grid): the product differs from the quotient by under ``3e-16`` of itself, so a sphere can
+    land in the neighbouring cell only within that of a cell face, far inside the ``1e-9`` m
+    by which the queries grow their boxes (:func:`vofabrik.safety.query_boxes`)."""
+    inv = 1.0 / cell
+    l0, l1, l2 = lo[0], lo[1], lo[2]
+    d0, d1, d2 = dims[0], dims[1], dims[2]
     for i in range(points.shape[0]):
-        k = 0
-        for r in range(3):
-            c = min(dims[r] - 1, max(0, int((points[i, r] - lo[r]) / cell)))
-            k = k * dims[r] + c
+        c0 = min(d0 - 1, max(0, int((points[i, 0] - l0) * inv)))
+        c1 = min(d1 - 1, max(0, int((points[i, 1] - l1) * inv)))
+        c2 = min(d2 - 1, max(0, int((points[i, 2] - l2) * inv)))
+        k = (c0 * d1 + c1) * d2 + c2
         key[at + i] = k
         count[k + 1] += 1
