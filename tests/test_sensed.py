@@ -392,13 +392,30 @@ def _scene_with_a_moving_sphere() -> Scene:
     )
 
 
-def _frame_spheres(rng, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+def _frame_points(rng) -> np.ndarray:
     """A falling blob and a scatter of points reaching beyond the scene's box (so the frame's
-    grid is larger than the scene's), covered at ``voxel``."""
-    pts = np.concatenate(
+    grid is larger than the scene's)."""
+    return np.concatenate(
         [dropping_blob(0.0), rng.uniform([0.5, -1.2, -0.8], [3.6, 1.2, 0.9], (3000, 3))]
     )
-    return voxel_spheres(pts, 0.0, voxel)
+
+
+def _frame_spheres(rng, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_frame_points` covered at ``voxel``."""
+    return voxel_spheres(_frame_points(rng), 0.0, voxel)
+
+
+def _static_scene() -> Scene:
+    return vofabrik.load_scene("cavity-extended")
+
+
+def _assert_same_arrays(fast, full) -> None:
+    from vofabrik import planner
+
+    for f in fields(planner._Arrays):
+        if f.name != "cm":
+            a, b = getattr(fast, f.name), getattr(full, f.name)
+            assert np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype, f.name
 
 
 def test_sensed_arrays_match_a_full_rebuild(rng):
@@ -408,26 +425,52 @@ def test_sensed_arrays_match_a_full_rebuild(rng):
     scene = _scene_with_a_moving_sphere()
     base = planner._arrays(scene)
     for c, r in (voxel_spheres(dropping_blob(0.0), 0.0, 0.02), _frame_spheres(rng, 0.05)):
-        fast = planner._with_sensed(scene, base, c, r)
-        full = planner._arrays(scene, (c, r), base.cm)
-        for f in fields(planner._Arrays):
-            if f.name != "cm":
-                a, b = getattr(fast, f.name), getattr(full, f.name)
-                assert np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype, f.name
+        _assert_same_arrays(planner._with_sensed(scene, base, c, r), planner._arrays(scene, (c, r)))
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_a_frame_s_arrays_from_its_points_match_a_full_rebuild(rng, moving: bool):
+    """The update from a frame's points (one compiled call for a scene without moving spheres,
+    the general path otherwise or when the frame's voxel box is too large to mark) gives the
+    arrays built from scratch from the frame's voxel spheres."""
+    from vofabrik import planner
+    from vofabrik.geometry import frame
+    from vofabrik.scene.obstacles import PointCloud
+
+    scene = _scene_with_a_moving_sphere() if moving else _static_scene()
+    base = planner._arrays(scene)
+    inside = rng.uniform([1.6, -0.4, -0.4], [2.9, 0.4, 0.4], (2000, 3))  # within the scene's box
+    spread = rng.normal(0.0, 300.0, (500, 3))  # a box of voxels too large to mark
+    clouds = [
+        PointCloud(dropping_blob(0.0), 0.0, 0.02),
+        PointCloud(_frame_points(rng), 0.0, 0.05),
+        PointCloud(inside, 0.01, 0.05),
+        PointCloud(inside[:1], 0.0, 0.05),
+        PointCloud(spread, 0.0, 0.05),
+    ]
+    for cloud in clouds:
+        full = planner._arrays(scene, cloud.spheres())
+        _assert_same_arrays(planner._with_cloud(scene, base, cloud), full)
+        r = full.radii[-1]
+        ok = frame.with_frame(
+            cloud.points, cloud.voxel, r, base.centers, base.radii, base.static_centers,
+            base.static, planner.GRID_CELL,
+        )[0]  # fmt: skip
+        assert ok == (cloud is not clouds[-1])
 
 
 def test_sensed_near_spheres_match_brute_force(rng):
     """With a frame's spheres added by the fast update, the grid query finds exactly the spheres
     the brute-force query does (the scene's, moving and static, and the frame's)."""
     from vofabrik import planner, safety
+    from vofabrik.scene.obstacles import PointCloud
 
-    scene = _scene_with_a_moving_sphere()
-    run = planner._Run(scene, planner.RESOLUTION)
-    arm, caps = scene.robot, scene.robot.capsules
-    frames = [_frame_spheres(np.random.default_rng(k), v) for k, v in ((1, 0.05), (2, 0.02))]
     found = 0
-    for c, r in frames:
-        run.arr = planner._with_sensed(scene, run.scene_arr, c, r)
+    for k, voxel, scene in ((1, 0.05, _scene_with_a_moving_sphere()), (2, 0.02, _static_scene())):
+        run = planner._Run(scene, planner.RESOLUTION)
+        arm, caps = scene.robot, scene.robot.capsules
+        cloud = PointCloud(_frame_points(np.random.default_rng(k)), 0.0, voxel)
+        run.arr = planner._with_cloud(scene, run.scene_arr, cloud)
         a = run.arr
         m = len(run.scene_arr.radii)
         for _ in range(60):

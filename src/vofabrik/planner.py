@@ -25,12 +25,14 @@ from vofabrik import fast_step, motion_check, safety, seed, tip_vo, vo, vo_orien
 from vofabrik import goal as tipgoal
 from vofabrik import near as near_
 from vofabrik.errors import InvalidInputError
+from vofabrik.geometry import frame as frame_
 from vofabrik.geometry import grid
-from vofabrik.geometry.cover import segment_spheres
+from vofabrik.geometry.cover import segment_spheres, voxel_radius
 from vofabrik.geometry.distance import point_segment
 from vofabrik.robot import kinematics
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.robot.model import Robot
+from vofabrik.scene.obstacles import PointCloud
 from vofabrik.scene.scene import Scene, validate_start
 from vofabrik.scene.sensed import Sensor
 from vofabrik.trajectory import (
@@ -1171,6 +1173,36 @@ def _plan_oriented(
     return q, t, ended, _oriented_record(run, spec, status, n_steps, q, reason, method)
 
 
+def _with_cloud(scene: Scene, base: _Arrays, cloud: PointCloud) -> _Arrays:
+    """:func:`_with_sensed` with ``cloud``'s voxel spheres (:meth:`PointCloud.spheres`), the same
+    arrays; for a scene without moving spheres, in one compiled call from the points
+    (:func:`vofabrik.geometry.frame.with_frame`: the cover, the concatenations and the grid)."""
+    pts = np.ascontiguousarray(cloud.points, dtype=np.float64)
+    if _FIELDS == _SENSED_FIELDS and not len(base.moving) and len(pts) and cloud.voxel > 0:
+        r = voxel_radius(cloud.radius, cloud.voxel)
+        ok, all_c, all_r, geo, start, items, cell = frame_.with_frame(
+            pts, float(cloud.voxel), r, base.centers, base.radii, base.static_centers,
+            base.static, GRID_CELL,
+        )  # fmt: skip
+        if ok:
+            n = len(all_r)
+            return _Arrays(
+                cm=base.cm,
+                centers=all_c,
+                radii=all_r,
+                velocities=np.zeros((n, 3)),
+                moving=base.moving,
+                grid_geo=geo,
+                grid_start=start,
+                grid_items=items,
+                grid_cell=float(cell),
+                static_r_max=max(base.static_r_max, r),
+                static=np.arange(n),
+                static_centers=all_c,
+            )
+    return _with_sensed(scene, base, *cloud.spheres())
+
+
 class _Sensing:
     """A sensor's frames fed into a run: before each step the frame in effect at the step's
     start replaces the previous frame's spheres in ``run.arr`` (the scene's own arrays are kept;
@@ -1190,8 +1222,7 @@ class _Sensing:
         k = self.sensor.index_at(t)
         if k != self.current:
             run = self.run
-            c, r = self.sensor.frame(k).spheres()
-            run.arr = _with_sensed(run.scene, run.scene_arr, c, r)
+            run.arr = _with_cloud(run.scene, run.scene_arr, self.sensor.frame(k).cloud)
             self.current = k
         self.pending = (k, time.perf_counter() - t0)
 

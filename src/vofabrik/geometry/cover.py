@@ -64,8 +64,13 @@ def voxel_spheres(points: np.ndarray, radius: float, voxel: float) -> tuple[np.n
     if len(pts) == 0 or voxel <= 0:
         return pts.copy(), np.full(len(pts), float(radius))
     centres = voxel_centres(pts, voxel)
-    half = voxel * (HALF_DIAGONAL + 1e-9)
-    return centres, np.full(len(centres), float(radius) + half)
+    return centres, np.full(len(centres), voxel_radius(radius, voxel))
+
+
+def voxel_radius(radius: float, voxel: float) -> float:
+    """The radius [m] of :func:`voxel_spheres`' spheres for balls of ``radius`` about each point
+    and voxels of side ``voxel`` [m]: ``radius + voxel·(√3/2 + 1e-9)``."""
+    return float(radius) + voxel * (HALF_DIAGONAL + 1e-9)
 
 
 def rpy_matrix(rpy: np.ndarray) -> np.ndarray:

@@ -42,12 +42,28 @@ def build_pair(
     (the same corner, cells, offsets, and items ascending within a cell), without forming the
     concatenation: the planner's update for a new sensor frame.
     """
-    m = first.shape[0]
-    n = m + second.shape[0]
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
     _bounds(first, lo, hi)
     _bounds(second, lo, hi)
+    return build_within(first, first_index, second, offset, cell, lo, hi)
+
+
+@njit(cache=True)
+def build_within(
+    first: np.ndarray,
+    first_index: np.ndarray,
+    second: np.ndarray,
+    offset: int,
+    cell: float,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """:func:`build_pair` given the bounds of both sets, ``lo`` and ``hi`` ``(3,)`` [m] (their
+    smallest and largest coordinates per axis; ``inf`` and ``-inf`` when both are empty), for
+    a caller that knows them without a pass over the centres. ``lo`` and ``hi`` may be changed."""
+    m = first.shape[0]
+    n = m + second.shape[0]
     if n == 0:
         lo[:] = 0.0
         hi[:] = 0.0
