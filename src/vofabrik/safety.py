@@ -181,10 +181,14 @@ def near_spheres(
 #: :func:`near_spheres_grid` sweeps over all the static spheres instead of visiting cells when
 #: the capsules' cells hold at least this share of the work of a sweep (see :func:`query_boxes`):
 #: a visit reads a sphere and tests it alone, the sweep tests all of them in vector registers
-#: (:func:`vofabrik.geometry.sweep.mark_near`). Measured on the cavity at NEAR + PAD (1241
-#: spheres, 20 capsules): the cells cost 130 us a query at a share of 0.19 (about 28 ns a
-#: visit), the sweep 45-50 us whatever the share (about 1.8 ns a sphere and capsule).
-SWEEP_SHARE = 0.06
+#: (:func:`vofabrik.geometry.sweep.mark_near`). Measured along the cavity-extended run (each
+#: query's best of seven; 2026-12-20, after the kernels stopped counting references): against
+#: the modelled cavity (1241 spheres) the step's queries at NEAR have shares 0.10-0.17 and the
+#: cells are the faster (25 against 29 us a query), the superset's at NEAR + PAD 0.21-0.24 and
+#: the sweep is (35 against 41 us); against the camera frames of ``benchmarks/sensed.py`` (4265
+#: spheres) the queries at NEAR have shares 0.05-0.1 and the cells take 24 us, the sweep 42. It
+#: was 0.06 when a visit cost about 28 ns.
+SWEEP_SHARE = 0.19
 
 
 @njit(cache=True)
