@@ -1,5 +1,5 @@
 """A sensor frame's voxel spheres appended to a scene's, with the grid over both, in one
-compiled call: what the planner does on each new frame (see ``planner._with_sensed``).
+compiled call: what the planner does on each new frame (see ``planner._with_cloud``).
 
 The same arrays as the voxel cover (:func:`vofabrik.geometry.voxel.centres`), concatenated after
 the scene's, and :func:`vofabrik.geometry.grid.build_pair` over the scene's static centres and
@@ -42,22 +42,22 @@ def with_frame(
         ``m + j`` for voxel ``j``). ``ok`` False (empty arrays): the voxel box is too large for
         marks; the caller takes the general path.
     """
-    ok, lo, dims = voxel._box(points, size)
-    if not ok or not voxel._dense(points, dims):
+    ok, lo, dims = voxel.box(points, size)
+    if not ok or not voxel.markable(points, dims):
         e = np.zeros(0, dtype=np.int64)
         return False, np.zeros((0, 3)), np.zeros(0), np.zeros(6), e, e, cell
-    mark, count = voxel._marks(points, size, lo, dims)
+    mark, count = voxel.marks(points, size, lo, dims)
     m = centers.shape[0]
     out = np.empty((m + count + 1, 3))  # a spare row for the branch-free scan
     out[:m] = centers
-    voxel._scan(mark, lo, dims, out[m:], size, 0.5)
+    voxel.scan(mark, lo, dims, out[m:], size, 0.5)
     all_c = out[: m + count]
     all_r = np.empty(m + count)
     all_r[:m] = radii
     all_r[m:] = radius
     g_lo = np.full(3, np.inf)
     g_hi = np.full(3, -np.inf)
-    grid._bounds(static_centers, g_lo, g_hi)
+    grid.bounds(static_centers, g_lo, g_hi)
     for r in range(3):  # the frame's extreme centres: the box's first and last voxels
         g_lo[r] = min(g_lo[r], (float(lo[r]) + 0.5) * size)
         g_hi[r] = max(g_hi[r], (float(lo[r] + dims[r] - 1) + 0.5) * size)

@@ -44,8 +44,8 @@ def build_pair(
     """
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
-    _bounds(first, lo, hi)
-    _bounds(second, lo, hi)
+    bounds(first, lo, hi)
+    bounds(second, lo, hi)
     return build_within(first, first_index, second, offset, cell, lo, hi)
 
 
@@ -95,7 +95,7 @@ def build_within(
 
 
 @kernel
-def _bounds(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+def bounds(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
     """Lower ``lo`` and raise ``hi`` ``(3,)`` to the bounds of ``points`` ``(k, 3)`` [m]."""
     x0, y0, z0 = lo[0], lo[1], lo[2]
     x1, y1, z1 = hi[0], hi[1], hi[2]

@@ -21,7 +21,7 @@ LINEAR_MAX = 2.0**62
 
 #: Relative bound on ``|fl(x * fl(1 / v)) - x / v|`` (two roundings, ``2u + u²`` with
 #: ``u = 2**-53``), with a factor of two to spare: within it of an integer, the product's floor
-#: may differ from the quotient's (see :func:`_marks`).
+#: may differ from the quotient's (see :func:`marks`).
 _MUL_TOL = 5e-16
 
 
@@ -35,7 +35,7 @@ def _key(p: np.ndarray, i: int, voxel: float, lo: np.ndarray, dims: np.ndarray) 
 
 
 @njit(cache=True)
-def _box(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray, np.ndarray]:
+def box(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray, np.ndarray]:
     """The box of voxels that holds ``points`` ``(k, 3)`` [m] (``k >= 1``): ``(ok, lo, dims)``,
     ``lo`` its lowest voxel index, ``dims`` its voxels per axis; ``ok`` False when it has more
     than :data:`LINEAR_MAX` voxels (no 64-bit linear keys).
@@ -62,13 +62,13 @@ def _box(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray, np.ndarray
 
 
 @njit(cache=True)
-def _dense(points: np.ndarray, dims: np.ndarray) -> bool:
+def markable(points: np.ndarray, dims: np.ndarray) -> bool:
     """Whether a box of ``dims`` voxels is small enough for a mark array over it, for ``points``."""
     return dims[0] * dims[1] * dims[2] <= DENSE_PER_POINT * points.shape[0] + DENSE_MIN
 
 
 @njit(cache=True)
-def _marks(
+def marks(
     points: np.ndarray, voxel: float, lo: np.ndarray, dims: np.ndarray
 ) -> tuple[np.ndarray, int]:
     """A mark (1) for each occupied voxel of the box ``lo``, ``dims`` ``(cells,)`` uint8 (linear
@@ -126,7 +126,7 @@ def _sorted_keys(points: np.ndarray, voxel: float, lo: np.ndarray, dims: np.ndar
 
 
 @njit(cache=True)
-def _scan(
+def scan(
     mark: np.ndarray, lo: np.ndarray, dims: np.ndarray, out: np.ndarray, scale: float, shift: float
 ) -> None:
     """Write ``(index + shift) * scale`` of each voxel marked in ``mark`` into ``out``, in order
@@ -150,7 +150,7 @@ def _scan(
 def _decode(
     uniq: np.ndarray, lo: np.ndarray, dims: np.ndarray, out: np.ndarray, scale: float, shift: float
 ) -> None:
-    """:func:`_scan` for keys ``uniq`` (ascending) instead of marks."""
+    """:func:`scan` for keys ``uniq`` (ascending) instead of marks."""
     for j in range(uniq.shape[0]):
         k = uniq[j]
         out[j, 2] = (float(k % dims[2] + lo[2]) + shift) * scale
@@ -167,13 +167,13 @@ def _voxels(
     lexicographic order of the indices; ``ok`` False (no rows) for an astronomical box."""
     if points.shape[0] == 0:
         return True, np.zeros((0, 3))
-    ok, lo, dims = _box(points, voxel)
+    ok, lo, dims = box(points, voxel)
     if not ok:
         return False, np.zeros((0, 3))
-    if _dense(points, dims):
-        mark, count = _marks(points, voxel, lo, dims)
+    if markable(points, dims):
+        mark, count = marks(points, voxel, lo, dims)
         out = np.empty((count + 1, 3))
-        _scan(mark, lo, dims, out, scale, shift)
+        scan(mark, lo, dims, out, scale, shift)
         return True, out[:count]
     uniq = _sorted_keys(points, voxel, lo, dims)
     out = np.empty((uniq.shape[0], 3))
