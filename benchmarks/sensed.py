@@ -174,6 +174,10 @@ def summary(runs: list[dict[str, list]], sensed: bool) -> dict[str, Any]:
     """Statistics over pooled runs [ms], and the last run's goal statuses."""
     steps = [x for r in runs for x in r["steps"]]
     out: dict[str, Any] = {"step_ms": stats_ms(steps), "goals": runs[-1]["goals"]}
+    # each run's own median (steps, or steps + updates): a slow spell of the machine shows as a
+    # run slower in every case, the runs being interleaved
+    each = [np.add(r["steps"], r["updates"]) if sensed else r["steps"] for r in runs]
+    out["run_medians_ms"] = [1e3 * float(np.median(x)) for x in each]
     if sensed:
         updates = [x for r in runs for x in r["updates"]]
         out["update_ms"] = stats_ms(updates)
@@ -344,7 +348,16 @@ def table(d: dict[str, Any]) -> str:
             row(f"{n}: step + update", c["total_ms"]),
             row(f"{n}: of which voxel cover, successive frames", c["voxel_cover_ms"]),
         ]
-    lines += ["", machine_line(d["meta"])]
+    names = ["no sensor (step)"] + [f"{c['name']} (step + update)" for c in d["cases"]]
+    per_run = zip(b["run_medians_ms"], *(c["run_medians_ms"] for c in d["cases"]))
+    lines += [
+        "",
+        f"Each run's median [ms], {' / '.join(names)}, in the order run: "
+        + ", ".join(" / ".join(f"{x:.3f}" for x in r) for r in per_run)
+        + ".",
+        "",
+        machine_line(d["meta"]),
+    ]
     return "\n".join(lines)
 
 
