@@ -182,28 +182,53 @@ def _with_sensed(scene: Scene, base: _Arrays, centers: np.ndarray, radii: np.nda
     m, k = len(base.radii), len(radii)
     centers = np.ascontiguousarray(centers, dtype=np.float64).reshape(k, 3)
     all_c = np.concatenate([base.centers, centers])
-    geo, start, items, cell = grid.build_pair(
-        base.static_centers, base.static, centers, m, GRID_CELL
-    )
-    if len(base.moving):
-        velocities = np.concatenate([base.velocities, np.zeros((k, 3))])
-        static = np.concatenate([base.static, np.arange(m, m + k)])
-        static_centers = np.concatenate([base.static_centers, centers])
-    else:  # all static: the same values without two of the copies
-        velocities, static, static_centers = np.zeros((m + k, 3)), np.arange(m + k), all_c
+    grid_ = grid.build_pair(base.static_centers, base.static, centers, m, GRID_CELL)
+    all_r = np.concatenate([base.radii, radii])
+    r_max = max(base.static_r_max, float(radii.max(initial=0.0)))
+    if not len(base.moving):
+        return _all_static(base, all_c, all_r, grid_, r_max)
+    geo, start, items, cell = grid_
     return _Arrays(
         cm=base.cm,
         centers=all_c,
-        radii=np.concatenate([base.radii, radii]),
-        velocities=velocities,
+        radii=all_r,
+        velocities=np.concatenate([base.velocities, np.zeros((k, 3))]),
         moving=base.moving,
         grid_geo=geo,
         grid_start=start,
         grid_items=items,
         grid_cell=float(cell),
-        static_r_max=max(base.static_r_max, float(radii.max(initial=0.0))),
-        static=static,
-        static_centers=static_centers,
+        static_r_max=r_max,
+        static=np.concatenate([base.static, np.arange(m, m + k)]),
+        static_centers=np.concatenate([base.static_centers, centers]),
+    )
+
+
+def _all_static(
+    base: _Arrays,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    grid_: tuple[np.ndarray, np.ndarray, np.ndarray, float],
+    r_max: float,
+) -> _Arrays:
+    """The arrays of ``base`` (without moving spheres) with a frame's spheres appended, given
+    all the centres ``(n, 3)`` and radii ``(n,)`` [m], their grid ``(geo, start, items, cell)``
+    and the largest radius: every sphere static, so their centres are the static centres."""
+    geo, start, items, cell = grid_
+    n = len(radii)
+    return _Arrays(
+        cm=base.cm,
+        centers=centers,
+        radii=radii,
+        velocities=np.zeros((n, 3)),
+        moving=base.moving,
+        grid_geo=geo,
+        grid_start=start,
+        grid_items=items,
+        grid_cell=float(cell),
+        static_r_max=r_max,
+        static=np.arange(n),
+        static_centers=centers,
     )
 
 
@@ -1185,21 +1210,8 @@ def _with_cloud(scene: Scene, base: _Arrays, cloud: PointCloud) -> _Arrays:
             base.static, GRID_CELL,
         )  # fmt: skip
         if ok:
-            n = len(all_r)
-            return _Arrays(
-                cm=base.cm,
-                centers=all_c,
-                radii=all_r,
-                velocities=np.zeros((n, 3)),
-                moving=base.moving,
-                grid_geo=geo,
-                grid_start=start,
-                grid_items=items,
-                grid_cell=float(cell),
-                static_r_max=max(base.static_r_max, r),
-                static=np.arange(n),
-                static_centers=all_c,
-            )
+            grid_ = (geo, start, items, cell)
+            return _all_static(base, all_c, all_r, grid_, max(base.static_r_max, r))
     return _with_sensed(scene, base, *cloud.spheres())
 
 
