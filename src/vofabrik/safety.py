@@ -301,21 +301,25 @@ def near_cells(a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, st
 def _near_cells(
     a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep, seen
 ):
-    """:func:`near_cells` with its marks ``seen`` ``(spheres,)`` bool, all False on entry."""
+    """:func:`near_cells` with its marks ``seen`` ``(spheres,)`` bool, all False on entry.
+
+    A row of cells along z is one run of ``items`` (the cells are numbered z fastest), so each
+    row is read as one range, not cell by cell: the same spheres in the same order, without the
+    per-cell bookkeeping (a capsule's box holds about 300 cells; on the camera frames of
+    ``benchmarks/sensed.py`` a query went 33-36 -> 21-25 us)."""
     count = 0
     for i in range(cap_r.shape[0]):
         for cx in range(boxes[i, 0], boxes[i, 3] + 1):
             for cy in range(boxes[i, 1], boxes[i, 4] + 1):
-                for cz in range(boxes[i, 2], boxes[i, 5] + 1):
-                    key = (cx * dims[1] + cy) * dims[2] + cz
-                    for s in range(start[key], start[key + 1]):
-                        k = items[s]
-                        if seen[k]:
-                            continue
-                        if near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
-                            seen[k] = True
-                            keep[count] = k
-                            count += 1
+                row = (cx * dims[1] + cy) * dims[2]
+                for s in range(start[row + boxes[i, 2]], start[row + boxes[i, 5] + 1]):
+                    k = items[s]
+                    if seen[k]:
+                        continue
+                    if near_test(a, b, cap_r, mids, reach, obs_c, obs_r, distance, i, k):
+                        seen[k] = True
+                        keep[count] = k
+                        count += 1
     return count
 
 

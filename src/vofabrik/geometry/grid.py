@@ -116,14 +116,18 @@ def _keys(points, lo, dims, cell, key, at, count) -> None:
     By multiplying, not dividing (three divisions a sphere were a third of a sensor frame's
     grid): the product differs from the quotient by under ``3e-16`` of itself, so a sphere can
     land in the neighbouring cell only within that of a cell face, far inside the ``1e-9`` m
-    by which the queries grow their boxes (:func:`vofabrik.safety.query_boxes`)."""
+    by which the queries grow their boxes (:func:`vofabrik.safety.query_boxes`). Clamped in
+    floating point, then truncated: the same cells as truncating first (a product in ``(-1,
+    0)`` truncates to 0 either way), one conversion fewer to wait for (the camera frames'
+    4265 keys 13 -> 10 us)."""
     inv = 1.0 / cell
     l0, l1, l2 = lo[0], lo[1], lo[2]
-    d0, d1, d2 = dims[0], dims[1], dims[2]
+    d1, d2 = dims[1], dims[2]
+    t0, t1, t2 = float(dims[0] - 1), float(d1 - 1), float(d2 - 1)
     for i in range(points.shape[0]):
-        c0 = min(d0 - 1, max(0, int((points[i, 0] - l0) * inv)))
-        c1 = min(d1 - 1, max(0, int((points[i, 1] - l1) * inv)))
-        c2 = min(d2 - 1, max(0, int((points[i, 2] - l2) * inv)))
+        c0 = int(min(t0, max(0.0, (points[i, 0] - l0) * inv)))
+        c1 = int(min(t1, max(0.0, (points[i, 1] - l1) * inv)))
+        c2 = int(min(t2, max(0.0, (points[i, 2] - l2) * inv)))
         k = (c0 * d1 + c1) * d2 + c2
         key[at + i] = k
         count[k + 1] += 1
