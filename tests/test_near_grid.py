@@ -25,6 +25,11 @@ def _scenes():
         for k in range(400)
     )
     yield Scene(arm, np.zeros(8), [[0.5, 0.5, 0.0]], spheres, margin=0.0, name="cloud")
+    # a long arm by a few spheres: most of its boxes' rows of cells are empty, and the query
+    # sweeps (see safety.CELLS_ROW)
+    arm = vofabrik.robots.snake(120, link_length=0.05)
+    spheres = tuple(Sphere([0.3 * k, 0.12, 0.0], 0.05) for k in range(1, 6))
+    yield Scene(arm, np.zeros(120), [[1.0, 1.0, 0.0]], spheres, margin=0.0, name="long")
 
 
 @pytest.mark.parametrize("scene", list(_scenes()), ids=lambda s: s.name)
@@ -46,14 +51,13 @@ def test_grid_query_equals_brute_force(scene):
 @pytest.mark.parametrize("scene", list(_scenes()), ids=lambda s: s.name)
 def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
     """The grid query visits the capsules' cells or, when those cells hold many of the spheres,
-    sweeps over every static sphere (``safety.SWEEP_SHARE``): each way, on its own, finds
-    exactly the static spheres the brute-force query finds, at small and large distances (both
-    ways are taken below)."""
+    sweeps over every static sphere when its cost model says that is cheaper
+    (``safety.CELLS_ROW`` ...): each way, on its own, finds exactly the static spheres the
+    brute-force query finds, at small and large distances."""
     run = planner._Run(scene, planner.RESOLUTION)
     arm, c, a = scene.robot, scene.robot.capsules, run.arr
     static = np.setdiff1d(np.arange(len(a.radii)), a.moving)
     rng = np.random.default_rng(6)
-    shares = []
     for _ in range(60):
         q = rng.uniform(arm.lower, arm.upper)
         d = float(rng.uniform(0.0, 0.8))
@@ -61,11 +65,10 @@ def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
             arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q,
             a.centers[static], a.radii[static], a.velocities[static], 0.0, 0.0, d,
         )  # fmt: skip
-        pa, pb, mids, reach, boxes, dims, share = safety.query_boxes(
+        pa, pb, mids, reach, boxes, dims, _ = safety.query_boxes(
             arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q, d,
             a.grid_geo, a.grid_start, a.grid_cell, a.static_r_max,
         )  # fmt: skip
-        shares.append(share)
         keep = np.empty(len(a.radii), dtype=np.int64)
         n = safety.near_sweep(
             pa, pb, c.radius, mids, reach, boxes, dims, a.centers, a.radii, d,
@@ -77,7 +80,27 @@ def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
             a.grid_start, a.grid_items, keep,
         )  # fmt: skip
         assert np.array_equal(np.sort(keep[:n]), static[want])
-    assert min(shares) < safety.SWEEP_SHARE <= max(shares)
+
+
+def test_the_grid_query_takes_both_ways_in_these_scenes():
+    """``test_grid_query_equals_brute_force`` goes through both of the query's ways: the cost
+    model picks the cells in the cavity and the sweep by the long arm."""
+    chosen = {}
+    for scene in _scenes():
+        run = planner._Run(scene, planner.RESOLUTION)
+        arm, c, a = scene.robot, scene.robot.capsules, run.arr
+        rng = np.random.default_rng(5)
+        ways = set()
+        for _ in range(100):
+            q = rng.uniform(arm.lower, arm.upper)
+            d = float(rng.uniform(0.0, 0.8))
+            ways.add(bool(safety.query_boxes(
+                arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q, d,
+                a.grid_geo, a.grid_start, a.grid_cell, a.static_r_max,
+            )[6]))  # fmt: skip
+        chosen[scene.name] = ways
+    assert False in chosen["cavity-extended"]
+    assert True in chosen["long"]
 
 
 def _walk(arm, rng, n, scale):

@@ -178,17 +178,23 @@ def near_spheres(
     return keep[:count]
 
 
-#: :func:`near_spheres_grid` sweeps over all the static spheres instead of visiting cells when
-#: the capsules' cells hold at least this share of the work of a sweep (see :func:`query_boxes`):
-#: a visit reads a sphere and tests it alone, the sweep tests all of them in vector registers
-#: (:func:`vofabrik.geometry.sweep.mark_near`). Measured along the cavity-extended run (each
-#: query's best of seven; 2026-12-20, after the kernels stopped counting references): against
-#: the modelled cavity (1241 spheres) the step's queries at NEAR have shares 0.10-0.17 and the
-#: cells are the faster (25 against 29 us a query), the superset's at NEAR + PAD 0.21-0.24 and
-#: the sweep is (35 against 41 us); against the camera frames of ``benchmarks/sensed.py`` (4265
-#: spheres) the queries at NEAR have shares 0.05-0.1 and the cells take 24 us, the sweep 42. It
-#: was 0.06 when a visit cost about 28 ns.
-SWEEP_SHARE = 0.19
+#: The cost model by which :func:`near_spheres_grid` chooses between visiting the capsules'
+#: cells and sweeping (see :func:`query_boxes`), in ns: visiting costs ``CELLS_ROW`` a row of
+#: cells read (a run of ``items``) and ``CELLS_VISIT`` a sphere found there (tested alone); the
+#: sweep ``SWEEP_SLAB`` a sphere of a capsule's slab (tested in vector registers,
+#: :func:`vofabrik.geometry.sweep.mark_near`) and ``SWEEP_SPHERE`` a static sphere (its rows
+#: gathered). Fitted by least squares to 1200 queries timed both ways (best of five;
+#: 2026-12-20, AMD EPYC): the cavity scenes, a camera frame of ``benchmarks/sensed.py``, the
+#: scaling benchmark's clouds of 100-10 000 spheres and its snakes of 19-200 joints, at 0.3,
+#: 0.36, 0.6 and 1 m; each fit within ~30 % (median). Choosing by it took 22.7 ms over them
+#: where the faster way each time would take 22.6, visiting only 26.3 and the rule it replaced
+#: (sweep when the cells hold a fifth of a sweep's spheres) 38.2: the cells win almost
+#: everywhere since each row is read as one run, the sweep where a long arm's many boxes are
+#: mostly empty rows (a 200-joint snake by 5 spheres: 35 against 2.5 us).
+CELLS_ROW = 2.1
+CELLS_VISIT = 2.0
+SWEEP_SLAB = 3.3
+SWEEP_SPHERE = 1.7
 
 
 @njit(cache=True)
@@ -218,16 +224,16 @@ def near_spheres_grid(
     ``geo``, ``start``, ``items``, ``cell``: a :func:`vofabrik.geometry.grid.build` grid over the
     static spheres (``items`` holding their indices into ``obs_c``), ``r_max`` their largest
     radius; ``moving``: indices of the moving spheres, tested one by one. Each capsule visits the
-    cells of its box grown by the reach (:func:`near_cells`), unless the spheres in those cells
-    make up at least :data:`SWEEP_SHARE` of a sweep's work: then one sweep tests every static
-    sphere (:func:`near_sweep`). Either way a static sphere is kept when some capsule passes the two
+    cells of its box grown by the reach (:func:`near_cells`), unless the cost model
+    (:data:`CELLS_ROW` ...) rates one sweep over the static spheres cheaper
+    (:func:`near_sweep`). Either way a static sphere is kept when some capsule passes the two
     tests of :func:`vofabrik.geometry.sweep.near_test`, so both give the same spheres.
     """
-    a, b, mids, reach, boxes, dims, share = query_boxes(
+    a, b, mids, reach, boxes, dims, sweep = query_boxes(
         origins, axes, cap_frame, cap_a, cap_b, cap_r, q, distance, geo, start, cell, r_max
     )
     keep = np.empty(obs_c.shape[0], dtype=np.int64)
-    if share >= SWEEP_SHARE:
+    if sweep:
         count = near_sweep(
             a, b, cap_r, mids, reach, boxes, dims, obs_c, obs_r, distance, start, items, keep
         )
@@ -259,17 +265,21 @@ def query_boxes(
     and bounding spheres (``mids`` ``(m, 3)``, ``reach`` ``(m,)``: a sphere farther from a
     centre than the reach plus its radius fails the exact test; slack 1e-9 m for rounding), the
     cells of their boxes grown by the reach (``boxes`` ``(m, 6)``: low and high cell per axis,
-    of the grid's ``dims``) and the *share*: the spheres in those cells, counted once per
-    capsule, over ``m`` times all the grid's spheres (the cells' work over the sweep's). The
-    counts come from the grid's offsets ``start``, a row of cells along z at a time."""
+    of the grid's ``dims``) and *sweep*: whether the cost model (:data:`CELLS_ROW` ...) rates a
+    sweep cheaper than the visits, from the rows of cells in the boxes, the spheres in them
+    (counted once per capsule, from the grid's offsets ``start``, a row of cells along z at a
+    time) and the spheres of the boxes' slabs of x cells."""
     F = frames(origins, axes, q)
     a = transform_points(F, cap_frame, cap_a)
     b = transform_points(F, cap_frame, cap_b)
     m = cap_r.shape[0]
     dims = np.array([int(geo[3]), int(geo[4]), int(geo[5])])
+    per_x = dims[1] * dims[2]
     boxes = np.empty((m, 6), dtype=np.int64)
     mids, reach = bounding(a, b, cap_r, distance)
-    visits = 0.0  # the spheres in the capsules' cells, counted once per capsule
+    rows = 0  # the rows of cells the capsules' boxes hold
+    visits = 0  # the spheres in the capsules' cells, counted once per capsule
+    slab = 0  # the spheres in the capsules' slabs of x cells (what the sweep tests)
     for i in range(m):
         grow = cap_r[i] + distance + r_max + 1e-9
         for r in range(3):
@@ -278,14 +288,17 @@ def query_boxes(
             top = float(dims[r] - 1)  # clamp in floating point: no integer overflow
             boxes[i, r] = int(min(top, max(0.0, np.floor((lo - geo[r]) / cell))))
             boxes[i, 3 + r] = int(min(top, max(-1.0, np.floor((hi - geo[r]) / cell))))
-        if boxes[i, 5] < boxes[i, 2]:
+        if boxes[i, 5] < boxes[i, 2] or boxes[i, 4] < boxes[i, 1] or boxes[i, 3] < boxes[i, 0]:
             continue
+        rows += (boxes[i, 3] - boxes[i, 0] + 1) * (boxes[i, 4] - boxes[i, 1] + 1)
+        slab += start[(boxes[i, 3] + 1) * per_x] - start[boxes[i, 0] * per_x]
         for cx in range(boxes[i, 0], boxes[i, 3] + 1):
             for cy in range(boxes[i, 1], boxes[i, 4] + 1):
                 row = (cx * dims[1] + cy) * dims[2]
                 visits += start[row + boxes[i, 5] + 1] - start[row + boxes[i, 2]]
-    share = visits / max(1.0, m * float(start[start.shape[0] - 1]))
-    return a, b, mids, reach, boxes, dims, share
+    cells_cost = CELLS_ROW * rows + CELLS_VISIT * visits
+    sweep_cost = SWEEP_SLAB * slab + SWEEP_SPHERE * start[start.shape[0] - 1]
+    return a, b, mids, reach, boxes, dims, sweep_cost < cells_cost
 
 
 @njit(cache=True)
