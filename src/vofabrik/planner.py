@@ -216,20 +216,29 @@ def _all_static(
     and the largest radius: every sphere static, so their centres are the static centres."""
     geo, start, items, cell = grid_
     n = len(radii)
+    global _ZEROS, _INDICES
+    if len(_INDICES) < n:  # grown to the largest frame seen (a frame's zeros cost ~3 us)
+        _ZEROS, _INDICES = np.zeros((2 * n, 3)), np.arange(2 * n)
     return _Arrays(
         cm=base.cm,
         centers=centers,
         radii=radii,
-        velocities=np.zeros((n, 3)),
+        velocities=_ZEROS[:n],
         moving=base.moving,
         grid_geo=geo,
         grid_start=start,
         grid_items=items,
         grid_cell=float(cell),
         static_r_max=r_max,
-        static=np.arange(n),
+        static=_INDICES[:n],
         static_centers=centers,
     )
+
+
+#: The velocities (all zero) and static indices (``0 .. n-1``) of all-static arrays: views of
+#: these, which nothing writes to (the kernels only read a scene's arrays).
+_ZEROS = np.zeros((0, 3))
+_INDICES = np.arange(0)
 
 
 def _interval_spheres(
