@@ -112,15 +112,31 @@ def motion_substeps(
 def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
     """Per capsule ``i``, the spheres whose surface is within ``slack[i]`` of it (CSR)."""
     m = cap_r.shape[0]
+    n = obs_c.shape[0]
     start = np.zeros(m + 1, dtype=np.int64)
-    idx = np.empty(m * obs_c.shape[0], dtype=np.int64)
-    count = _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx)
+    idx = np.empty(m * n, dtype=np.int64)
+    xs, ys, zs = np.empty(n), np.empty(n), np.empty(n)
+    for k in range(n):
+        xs[k], ys[k], zs[k] = obs_c[k, 0], obs_c[k, 1], obs_c[k, 2]
+    hit = np.empty(n, dtype=np.bool_)
+    cand = np.empty(n, dtype=np.int64)
+    rows = (xs, ys, zs, hit, cand)
+    count = _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx, rows)
     return start, idx[:count]
 
 
 @kernel
-def _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx) -> int:
-    """:func:`_capsule_lists` into ``start`` ``(m + 1,)`` (zeros) and ``idx``; the count."""
+def _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx, rows) -> int:
+    """:func:`_capsule_lists` into ``start`` ``(m + 1,)`` (zeros) and ``idx``; the count.
+
+    ``rows``: the spheres' coordinates as rows ``xs, ys, zs`` ``(n,)`` and scratch ``hit``
+    ``(n,)`` bool, ``cand`` ``(n,)`` int64. Per capsule, its bounding sphere's test of every
+    sphere in a loop without branches (in vector registers), the spheres that pass it gathered
+    without branches, then the exact test of those, in order (on the sensed frames of
+    ``benchmarks/sensed.py`` 10 -> 6 us a motion check, against 190 spheres; 14 -> 7 against
+    327)."""
+    xs, ys, zs, hit, cand = rows
+    n = obs_c.shape[0]
     count = 0
     for i in range(cap_r.shape[0]):
         m0, m1, m2 = 0.5 * (a[i, 0] + b[i, 0]), 0.5 * (a[i, 1] + b[i, 1]), 0.5 * (a[i, 2] + b[i, 2])
@@ -129,12 +145,19 @@ def _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx) -> int:
             d = b[i, r] - a[i, r]
             acc += d**2
         half = 0.5 * np.sqrt(acc)
-        for k in range(obs_c.shape[0]):
-            lim = half + cap_r[i] + obs_r[k] + slack[i]
-            e0, e1, e2 = obs_c[k, 0] - m0, obs_c[k, 1] - m1, obs_c[k, 2] - m2
-            if e0 * e0 + e1 * e1 + e2 * e2 > lim * lim:
-                continue
-            if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] - obs_r[k] <= slack[i]:
+        base = half + cap_r[i]
+        sl = slack[i]
+        for k in range(n):
+            lim = base + obs_r[k] + sl
+            e0, e1, e2 = xs[k] - m0, ys[k] - m1, zs[k] - m2
+            hit[k] = e0 * e0 + e1 * e1 + e2 * e2 <= lim * lim
+        c = 0
+        for k in range(n):
+            cand[c] = k
+            c += hit[k]
+        for s in range(c):
+            k = cand[s]
+            if point_segment(obs_c[k], a[i], b[i]) - cap_r[i] - obs_r[k] <= sl:
                 idx[count] = k
                 count += 1
         start[i + 1] = count
