@@ -50,10 +50,9 @@ def test_grid_query_equals_brute_force(scene):
 
 @pytest.mark.parametrize("scene", list(_scenes()), ids=lambda s: s.name)
 def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
-    """The grid query visits the capsules' cells or, when those cells hold many of the spheres,
-    sweeps over every static sphere when its cost model says that is cheaper
-    (``safety.CELLS_ROW`` ...): each way, on its own, finds exactly the static spheres the
-    brute-force query finds, at small and large distances."""
+    """The grid query visits the capsules' cells or sweeps over every static sphere, whichever
+    its cost model rates cheaper (``safety.CELLS_ROW`` ...): each way, on its own, finds exactly
+    the static spheres the brute-force query finds, at small and large distances."""
     run = planner._Run(scene, planner.RESOLUTION)
     arm, c, a = scene.robot, scene.robot.capsules, run.arr
     static = np.setdiff1d(np.arange(len(a.radii)), a.moving)
