@@ -187,20 +187,40 @@ def _with_sensed(scene: Scene, base: _Arrays, centers: np.ndarray, radii: np.nda
     r_max = max(base.static_r_max, float(radii.max(initial=0.0)))
     if not len(base.moving):
         return _all_static(base, all_c, all_r, grid_, r_max)
+    velocities = np.concatenate([base.velocities, np.zeros((k, 3))])
+    static = np.concatenate([base.static, np.arange(m, m + k)])
+    static_c = np.concatenate([base.static_centers, centers])
+    return _appended(base, all_c, all_r, velocities, grid_, r_max, static, static_c)
+
+
+def _appended(
+    base: _Arrays,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    velocities: np.ndarray,
+    grid_: tuple[np.ndarray, np.ndarray, np.ndarray, float],
+    r_max: float,
+    static: np.ndarray,
+    static_centers: np.ndarray,
+) -> _Arrays:
+    """The arrays of ``base`` with a frame's spheres appended: all the centres ``(n, 3)``,
+    radii ``(n,)`` [m] and velocities ``(n, 3)`` [m/s], the grid ``(geo, start, items, cell)``
+    over the static ones, their largest radius, indices and centres; ``base``'s moving
+    spheres and collision model."""
     geo, start, items, cell = grid_
     return _Arrays(
         cm=base.cm,
-        centers=all_c,
-        radii=all_r,
-        velocities=np.concatenate([base.velocities, np.zeros((k, 3))]),
+        centers=centers,
+        radii=radii,
+        velocities=velocities,
         moving=base.moving,
         grid_geo=geo,
         grid_start=start,
         grid_items=items,
         grid_cell=float(cell),
         static_r_max=r_max,
-        static=np.concatenate([base.static, np.arange(m, m + k)]),
-        static_centers=np.concatenate([base.static_centers, centers]),
+        static=static,
+        static_centers=static_centers,
     )
 
 
@@ -211,28 +231,13 @@ def _all_static(
     grid_: tuple[np.ndarray, np.ndarray, np.ndarray, float],
     r_max: float,
 ) -> _Arrays:
-    """The arrays of ``base`` (without moving spheres) with a frame's spheres appended, given
-    all the centres ``(n, 3)`` and radii ``(n,)`` [m], their grid ``(geo, start, items, cell)``
-    and the largest radius: every sphere static, so their centres are the static centres."""
-    geo, start, items, cell = grid_
+    """:func:`_appended` for ``base`` without moving spheres: every sphere static, so their
+    centres are the static centres, their velocities zero and their indices ``0 .. n-1``."""
     n = len(radii)
     global _ZEROS, _INDICES
     if len(_INDICES) < n:  # grown to the largest frame seen (a frame's zeros cost ~3 us)
         _ZEROS, _INDICES = np.zeros((2 * n, 3)), np.arange(2 * n)
-    return _Arrays(
-        cm=base.cm,
-        centers=centers,
-        radii=radii,
-        velocities=_ZEROS[:n],
-        moving=base.moving,
-        grid_geo=geo,
-        grid_start=start,
-        grid_items=items,
-        grid_cell=float(cell),
-        static_r_max=r_max,
-        static=_INDICES[:n],
-        static_centers=centers,
-    )
+    return _appended(base, centers, radii, _ZEROS[:n], grid_, r_max, _INDICES[:n], centers)
 
 
 #: The velocities (all zero) and static indices (``0 .. n-1``) of all-static arrays: views of

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik.geometry.grid import bounds
+
 #: The dense mark array is used while the points' bounding box has at most this many voxels per
 #: point (plus a constant); beyond, the keys are sorted instead.
 DENSE_PER_POINT = 16
@@ -41,20 +43,16 @@ def box(points: np.ndarray, voxel: float) -> tuple[bool, np.ndarray, np.ndarray]
     than :data:`LINEAR_MAX` voxels (no 64-bit linear keys).
 
     From the extreme coordinates (``floor(p / voxel)`` is monotone in ``p``): a pass without
-    divisions, in scalars (no stores), which also brings a fresh frame's points into the cache."""
-    x0 = x1 = points[0, 0]
-    y0 = y1 = points[0, 1]
-    z0 = z1 = points[0, 2]
-    for i in range(1, points.shape[0]):
-        x, y, z = points[i, 0], points[i, 1], points[i, 2]
-        x0, x1 = min(x0, x), max(x1, x)
-        y0, y1 = min(y0, y), max(y1, y)
-        z0, z1 = min(z0, z), max(z1, z)
+    divisions (:func:`vofabrik.geometry.grid.bounds`), which also brings a fresh frame's points
+    into the cache."""
+    lo_p = np.full(3, np.inf)
+    hi_p = np.full(3, -np.inf)
+    bounds(points, lo_p, hi_p)
     lo = np.empty(3, dtype=np.int64)
     hi = np.empty(3, dtype=np.int64)
-    for r, (a, b) in enumerate(((x0, x1), (y0, y1), (z0, z1))):
-        lo[r] = np.int64(np.floor(a / voxel))
-        hi[r] = np.int64(np.floor(b / voxel))
+    for r in range(3):
+        lo[r] = np.int64(np.floor(lo_p[r] / voxel))
+        hi[r] = np.int64(np.floor(hi_p[r] / voxel))
     span = 1.0
     for r in range(3):
         span *= float(hi[r] - lo[r]) + 1.0
