@@ -20,6 +20,7 @@ from numba import njit
 
 from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_chain, place_joint_into
 from vofabrik.geometry.intervals import (
+    RANGE_GAP,
     free_piece_into,
     interval_in_range,
     point_interval_in_range,
@@ -30,6 +31,16 @@ from vofabrik.robot.kinematics import compose
 
 #: Angular padding of every forbidden interval [rad].
 PAD = 1e-9
+#: The lookahead's arc test (:func:`_grand_pairs`) and the swept reach of :func:`_near_body`
+#: serve joint ranges whose half width is under this [rad] (short of a half turn); wider ones
+#: take every sphere within reach of any angle, as the exact tests do.
+ARC_HW = 3.0
+#: The arc test's margin, relative to ``|w|² + |d|² + (ρ + r)²`` [m²]: above the rounding of
+#: its terms and of the exact test's (the radial distances, from square roots of differences,
+#: are off by at most ~4e-8 |d| and |w|), so a pair it drops is one the exact test drops.
+ARC_SLACK = 1e-6
+#: Absolute margin [m] of the reach tests of :func:`_near_body`, far above their rounding.
+BODY_SLACK = 1e-9
 #: The IK stops when a blocked pass moves no joint farther than this after a blocked pass
 #: [rad] (see :func:`_iterate`).
 STILL = 1e-9
@@ -136,8 +147,22 @@ def _joint_intervals_rng(
     return m
 
 
+@njit(cache=True, inline="always")
+def _turned(
+    a: np.ndarray, cm: float, sm: float, w0: float, w1: float, w2: float
+) -> tuple[float, float, float]:
+    """``w`` turned about the unit axis ``a`` by the angle of cosine ``cm``, sine ``sm``
+    (Rodrigues' formula)."""
+    ac = (a[0] * w0 + a[1] * w1 + a[2] * w2) * (1.0 - cm)
+    return (
+        w0 * cm + (a[1] * w2 - a[2] * w1) * sm + a[0] * ac,
+        w1 * cm + (a[2] * w0 - a[0] * w2) * sm + a[1] * ac,
+        w2 * cm + (a[0] * w1 - a[1] * w0) * sm + a[2] * ac,
+    )
+
+
 @kernel
-def _lookahead_intervals_rng(
+def _grand_covers(
     T: np.ndarray,
     axis_local: np.ndarray,
     F_child: np.ndarray,
@@ -146,43 +171,15 @@ def _lookahead_intervals_rng(
     cover_start: np.ndarray,
     cover_local: np.ndarray,
     cover_r: np.ndarray,
-    obs_c: np.ndarray,
-    obs_r: np.ndarray,
     inflate: float,
-    reach: float,
-    phis: np.ndarray,
-    deltas: np.ndarray,
-    m: int,
-    cand: np.ndarray,
-    n_cand: int,
-    cand_h: np.ndarray,
-    cand_rad: np.ndarray,
     buf: np.ndarray,
-    rng: np.ndarray,
     la: np.ndarray,
-    sub: np.ndarray,
-    sub_d: np.ndarray,
-) -> int:
-    """Add the intervals of the grandchild link (frame ``g``), held at its current angle.
-
-    The spheres covering frame ``g`` ride rigidly on joint ``j``'s child as they do now. This is
-    a soft constraint (the next joint could still turn them clear): the caller drops it when
-    it leaves no free angle.
-
-    ``cand_h`` and ``cand_rad``: each candidate sphere's axial and radial coordinates about the
-    joint's axis; a cover sphere circles the axis at fixed coordinates, so a candidate farther
-    than the two radii from that circle yields no interval and is skipped. ``rng``: as in
-    :func:`_joint_intervals_rng`. ``la`` ``(covers of a frame, 5)`` and ``sub``
-    ``(obstacles,)`` are scratch space: the covers at angle 0 with their coordinates, and the
-    candidates near the box those coordinates span (the others fail every cover's test);
-    ``sub_d`` ``(obstacles, 5)``: those candidates' offsets from the pivot, axial offsets and
-    squared distances, shared by every cover (the intervals are
-    :func:`vofabrik.geometry.intervals.point_interval_in_range`'s, its arithmetic split between
-    the candidate's terms and the cover's).
-    """
-    if n_cand == 0:
-        return m  # no obstacle in reach: no interval to add (the covers need not be placed)
-    cm, sm, hw = rng[0], rng[1], rng[2]
+) -> tuple[float, float, float, float, float]:
+    """The covers of the grandchild (frame ``g``) as joint ``T``'s child carries them at its
+    angle 0, the grandchild held at its current angle: ``la`` rows ``(x, y, z, h, ρ⊥)``, the
+    centre [m] and its axial and radial coordinates about the joint's axis; ``buf[4]``,
+    ``buf[5]`` get the pivot and the axis. Returns the box of those coordinates and the largest
+    inflated radius, ``(h_lo, h_hi, r_lo, r_hi, rho_max)``."""
     p = buf[4]
     a = buf[5]
     xw = buf[6]
@@ -210,24 +207,60 @@ def _lookahead_intervals_rng(
         h_lo, h_hi = min(h_lo, hx), max(h_hi, hx)
         r_lo, r_hi = min(r_lo, rx), max(r_hi, rx)
         rho_max = max(rho_max, cover_r[i] + inflate)
-    # the candidates within reach of the box of the covers' (axial, radial) coordinates; the
-    # others are farther from every cover's circle than the test below allows
-    n_sub = 0
-    for ck in range(n_cand):
-        lim = obs_r[cand[ck]] + rho_max + 1e-9
-        dh = max(0.0, h_lo - cand_h[ck], cand_h[ck] - h_hi)
-        dr = max(0.0, r_lo - cand_rad[ck], cand_rad[ck] - r_hi)
-        if dh * dh + dr * dr <= lim * lim:
-            sub[n_sub] = ck
-            # the candidate's terms of point_interval_in_range that no cover changes
-            c = obs_c[cand[ck]]
-            d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
-            row = sub_d[n_sub]
-            row[0], row[1], row[2] = d0, d1, d2
-            row[3] = a[0] * d0 + a[1] * d1 + a[2] * d2
-            row[4] = d0 * d0 + d1 * d1 + d2 * d2
-            n_sub += 1
-    for i in range(g0, cover_start[g + 1]):
+    return h_lo, h_hi, r_lo, r_hi, rho_max
+
+
+@kernel
+def _sphere_row(
+    obs_c: np.ndarray, obs_r: np.ndarray, k: int, p: np.ndarray, a: np.ndarray, row: np.ndarray
+) -> None:
+    """The terms of sphere ``k`` that no cover changes, into ``row`` ``(7,)``: its offset ``d``
+    from the pivot ``p``, ``a · d``, ``|d|²``, its distance from the axis and its radius."""
+    c = obs_c[k]
+    d0, d1, d2 = c[0] - p[0], c[1] - p[1], c[2] - p[2]
+    h = a[0] * d0 + a[1] * d1 + a[2] * d2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    row[0], row[1], row[2], row[3], row[4] = d0, d1, d2, h, dd
+    row[5] = np.sqrt(max(0.0, dd - h * h))
+    row[6] = obs_r[k]
+
+
+@kernel
+def _grand_pairs(
+    g0: int,
+    g1: int,
+    cover_r: np.ndarray,
+    inflate: float,
+    la: np.ndarray,
+    rows: np.ndarray,
+    n_rows: int,
+    buf: np.ndarray,
+    rng: np.ndarray,
+    phis: np.ndarray,
+    deltas: np.ndarray,
+    m: int,
+) -> int:
+    """The intervals of covers ``g0:g1`` (``la``, from :func:`_grand_covers`, which also left
+    the pivot and axis in ``buf[4]``, ``buf[5]``) against the spheres of ``rows[:n_rows]``
+    (:func:`_sphere_row`), appended from ``m``; returns the new count. ``rng`` as in
+    :func:`_joint_intervals_rng`.
+
+    The intervals are :func:`vofabrik.geometry.intervals.point_interval_in_range`'s, its
+    arithmetic split between the sphere's terms and the cover's. Before it, two tests computed
+    for every pair without branches (few pairs pass them): the circle test (a cover circles the
+    axis at fixed coordinates, so a sphere farther than the two radii from that circle yields no
+    interval), and the arc test, :func:`vofabrik.geometry.intervals.interval_in_range`'s test
+    that the interval misses the range, ``α cos m + β sin m + A (hw + RANGE_GAP) < t``, with
+    ``γ`` taken from both sides (``α cos m + β sin m + γ = d · w(m)``) and ``A = |d⊥| |w⊥|`` from
+    the coordinates at hand, less a margin far above their rounding (:data:`ARC_SLACK`): a pair
+    it drops is one the exact test drops.
+    """
+    cm, sm, hw = rng[0], rng[1], rng[2]
+    p = buf[4]
+    a = buf[5]
+    wide = not hw < ARC_HW  # the arc test holds for ranges short of a half turn
+    hwg = hw + RANGE_GAP
+    for i in range(g0, g1):
         row = la[i - g0]
         hx, rx = row[3], row[4]
         rho = cover_r[i] + inflate
@@ -238,27 +271,85 @@ def _lookahead_intervals_rng(
         cy = a[2] * w0 - a[0] * w2
         cz = a[0] * w1 - a[1] * w0
         ww = w0 * w0 + w1 * w1 + w2 * w2
-        for s in range(n_sub):
-            ck = sub[s]
-            k = cand[ck]
-            lim = obs_r[k] + rho
-            dh = cand_h[ck] - hx
-            dr = cand_rad[ck] - rx
-            if dh * dh + dr * dr > lim * lim:
+        m0, m1, m2 = _turned(a, cm, sm, w0, w1, w2)  # at the range's middle
+        for s in range(n_rows):
+            dv = rows[s]
+            d0, d1, d2, rk = dv[0], dv[1], dv[2], dv[6]
+            lim = rk + rho
+            dh = dv[3] - hx
+            dr = dv[5] - rx
+            rr = rho + rk
+            t0 = 0.5 * (ww + dv[4] - rr * rr)
+            near = d0 * m0 + d1 * m1 + d2 * m2 + dv[5] * rx * hwg
+            circle = dh * dh + dr * dr <= lim * lim
+            in_arc = near >= t0 - ARC_SLACK * (ww + dv[4] + rr * rr)
+            if not (circle & (in_arc | wide)):
                 continue
-            dv = sub_d[s]
-            d0, d1, d2 = dv[0], dv[1], dv[2]
             gamma = dv[3] * aw
             alpha = d0 * w0 + d1 * w1 + d2 * w2 - gamma
             beta = d0 * cx + d1 * cy + d2 * cz
-            rr = rho + obs_r[k]
-            t = 0.5 * (ww + dv[4] - rr * rr) - gamma
+            t = t0 - gamma
             ph, dl = interval_in_range(alpha, beta, t, cm, sm, hw)
             if dl >= 0.0:
                 phis[m] = ph
                 deltas[m] = dl
                 m += 1
     return m
+
+
+@kernel
+def _lookahead_intervals_rng(
+    T: np.ndarray,
+    axis_local: np.ndarray,
+    F_child: np.ndarray,
+    F_grand: np.ndarray,
+    g: int,
+    cover_start: np.ndarray,
+    cover_local: np.ndarray,
+    cover_r: np.ndarray,
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    inflate: float,
+    phis: np.ndarray,
+    deltas: np.ndarray,
+    m: int,
+    cand: np.ndarray,
+    n_cand: int,
+    buf: np.ndarray,
+    rng: np.ndarray,
+    la: np.ndarray,
+    rows: np.ndarray,
+) -> int:
+    """Add the intervals of the grandchild link (frame ``g``), held at its current angle, against
+    the spheres ``cand[:n_cand]``.
+
+    The spheres covering frame ``g`` ride rigidly on joint ``j``'s child as they do now. This is
+    a soft constraint (the next joint could still turn them clear): the caller drops it when
+    it leaves no free angle. ``rng``: as in :func:`_joint_intervals_rng`. ``la`` ``(covers of a
+    frame, 5)`` and ``rows`` ``(n_cand, 7)`` are scratch space: the covers
+    (:func:`_grand_covers`) and the candidates near the box their axial and radial coordinates
+    span (:func:`_sphere_row`; the others fail every cover's circle test).
+    """
+    if n_cand == 0:
+        return m  # no obstacle in reach: no interval to add (the covers need not be placed)
+    h_lo, h_hi, r_lo, r_hi, rho_max = _grand_covers(
+        T, axis_local, F_child, F_grand, g, cover_start, cover_local, cover_r, inflate, buf, la
+    )
+    p = buf[4]
+    a = buf[5]
+    n_rows = 0
+    for ck in range(n_cand):
+        k = cand[ck]
+        row = rows[n_rows]
+        _sphere_row(obs_c, obs_r, k, p, a, row)
+        lim = row[6] + rho_max + 1e-9
+        dh = max(0.0, h_lo - row[3], row[3] - h_hi)
+        dr = max(0.0, r_lo - row[5], row[5] - r_hi)
+        n_rows += dh * dh + dr * dr <= lim * lim  # kept or overwritten, without a branch
+    return _grand_pairs(
+        cover_start[g], cover_start[g + 1], cover_r, inflate, la, rows, n_rows, buf, rng,
+        phis, deltas, m,
+    )  # fmt: skip
 
 
 #: ``(cos m, sin m, hw)`` of an unbounded range: no interval is left out.
@@ -327,14 +418,11 @@ def _lookahead_intervals(
     obs_c,
     obs_r,
     inflate,
-    reach,
     phis,
     deltas,
     m,
     cand,
     n_cand,
-    cand_h,
-    cand_rad,
     buf,
 ) -> int:
     """:func:`_lookahead_intervals_rng` keeping every interval (for :mod:`vofabrik.vo_orient`)."""
@@ -350,20 +438,178 @@ def _lookahead_intervals(
         obs_c,
         obs_r,
         inflate,
-        reach,
         phis,
         deltas,
         m,
         cand,
         n_cand,
-        cand_h,
-        cand_rad,
         buf,
         _ANY_RANGE,
         np.empty((cover_start[g + 1] - cover_start[g], 5)),
-        np.empty(n_cand, dtype=np.int64),
-        np.empty((n_cand, 5)),
+        np.empty((n_cand, 7)),
     )
+
+
+@njit(cache=True, inline="always")
+def _reach_test(xs, ys, zs, rs, n, a0, a1, a2, u0, u1, u2, reach, hit, first) -> None:
+    """``hit[k]`` (or'ed in unless ``first``): sphere ``k`` of the rows ``xs, ys, zs, rs``
+    ``(n,)`` comes within ``reach`` [m] of the segment from ``a`` along ``u``; one loop without
+    branches, in vector registers."""
+    uu = u0 * u0 + u1 * u1 + u2 * u2
+    inv = 1.0 / uu if uu > 0.0 else 0.0
+    for k in range(n):
+        e0, e1, e2 = xs[k] - a0, ys[k] - a1, zs[k] - a2
+        t = min(1.0, max(0.0, (e0 * u0 + e1 * u1 + e2 * u2) * inv))
+        o0, o1, o2 = e0 - t * u0, e1 - t * u1, e2 - t * u2
+        lim = reach + rs[k]
+        ok = np.uint8(o0 * o0 + o1 * o1 + o2 * o2 <= lim * lim)
+        hit[k] = ok if first else hit[k] | ok
+
+
+@njit(cache=True, inline="always")
+def _bounding_capsule(pts: np.ndarray, i0: int, i1: int, seg: np.ndarray) -> None:
+    """Into ``seg`` ``(7,)``: a capsule (from, along, reach) holding the balls ``pts[i0:i1]``
+    (centre, reach), from the first centre to the last."""
+    a0, a1, a2 = pts[i0, 0], pts[i0, 1], pts[i0, 2]
+    u0, u1, u2 = pts[i1 - 1, 0] - a0, pts[i1 - 1, 1] - a1, pts[i1 - 1, 2] - a2
+    uu = u0 * u0 + u1 * u1 + u2 * u2
+    inv = 1.0 / uu if uu > 0.0 else 0.0
+    reach = 0.0
+    for i in range(i0, i1):
+        e0, e1, e2 = pts[i, 0] - a0, pts[i, 1] - a1, pts[i, 2] - a2
+        t = min(1.0, max(0.0, (e0 * u0 + e1 * u1 + e2 * u2) * inv))
+        o0, o1, o2 = e0 - t * u0, e1 - t * u1, e2 - t * u2
+        reach = max(reach, np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + pts[i, 3])
+    seg[0], seg[1], seg[2], seg[3], seg[4], seg[5] = a0, a1, a2, u0, u1, u2
+    seg[6] = reach + BODY_SLACK
+
+
+@kernel
+def _near_body(
+    T: np.ndarray,
+    a: np.ndarray,
+    f: int,
+    grand: bool,
+    item_start: np.ndarray,
+    item_kind: np.ndarray,
+    item_vec: np.ndarray,
+    item_len: np.ndarray,
+    item_rho: np.ndarray,
+    span: float,
+    cover_start: np.ndarray,
+    cover_r: np.ndarray,
+    inflate: float,
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    rng: np.ndarray,
+    sc,
+) -> tuple[int, int]:
+    """The spheres that frame ``f``'s link (into ``sc.cand``) and its child's covers (into
+    ``sc.rows``, by :func:`_sphere_row`) can touch while joint ``T`` (axis ``a``) turns within
+    its range; returns their counts.
+
+    A point at ``ρ⊥`` from the axis moves at most ``2 ρ⊥ sin((hw + RANGE_GAP) / 2)`` from where
+    it is at the range's middle while the joint stays within ``RANGE_GAP`` of the range, so a
+    sphere farther than that plus the radii from every piece placed at the middle (the link's
+    segments and spheres, the covers of ``sc.la`` from :func:`_grand_covers`) yields no interval
+    that meets the range, and :func:`vofabrik.geometry.intervals.free_piece_into` would drop
+    any it got. The link's segments are tested as they are, its spheres and the covers each
+    within one capsule that holds them; the spheres come from the slab of ``x`` those reach
+    (``sc.xs`` ascending), tested in loops without branches over coordinate rows. With a range
+    of half a turn or more, every sphere within ``span`` of the pivot is taken for both.
+    """
+    cm, sm, hw = rng[0], rng[1], rng[2]
+    seg = sc.seg  # the capsules of the link; the last row, the covers'
+    pts = sc.pts
+    n_seg = 0
+    n_pts = 0
+    covers = seg.shape[0] - 1
+    if hw < ARC_HW:
+        sweep = 2.0 * np.sin(0.5 * (hw + RANGE_GAP))
+        v = sc.buf[2]
+        for it in range(item_start[f], item_start[f + 1]):
+            _rot(T, item_vec[it], v)
+            m0, m1, m2 = _turned(a, cm, sm, v[0], v[1], v[2])
+            rho = item_rho[it] + inflate
+            if item_kind[it] == 1:  # a segment from the pivot, of unit direction v
+                L = item_len[it]
+                row = seg[n_seg]
+                row[0], row[1], row[2] = T[0, 3], T[1, 3], T[2, 3]
+                row[3], row[4], row[5] = m0 * L, m1 * L, m2 * L
+                row[6] = rho + L * sweep + BODY_SLACK
+                n_seg += 1
+            else:  # a sphere at v from the pivot
+                av = a[0] * v[0] + a[1] * v[1] + a[2] * v[2]
+                off = np.sqrt(max(0.0, v[0] * v[0] + v[1] * v[1] + v[2] * v[2] - av * av))
+                row = pts[n_pts]
+                row[0], row[1], row[2] = T[0, 3] + m0, T[1, 3] + m1, T[2, 3] + m2
+                row[3] = rho + off * sweep
+                n_pts += 1
+        if n_pts > 0:
+            _bounding_capsule(pts, 0, n_pts, seg[n_seg])
+            n_seg += 1
+        if grand:
+            g0 = cover_start[f + 1]
+            for i in range(g0, cover_start[f + 2]):
+                la = sc.la[i - g0]
+                m0, m1, m2 = _turned(a, cm, sm, la[0] - T[0, 3], la[1] - T[1, 3], la[2] - T[2, 3])
+                row = pts[n_pts + i - g0]
+                row[0], row[1], row[2] = T[0, 3] + m0, T[1, 3] + m1, T[2, 3] + m2
+                row[3] = cover_r[i] + inflate + la[4] * sweep
+            if cover_start[f + 2] > g0:
+                _bounding_capsule(pts, n_pts, n_pts + cover_start[f + 2] - g0, seg[covers])
+            else:
+                grand = False
+    else:
+        for row in (seg[0], seg[covers]):
+            row[0], row[1], row[2], row[3], row[4], row[5] = T[0, 3], T[1, 3], T[2, 3], 0, 0, 0
+            row[6] = span
+        n_seg = 1
+    # the slab of x within reach of any capsule
+    x_lo, x_hi = np.inf, -np.inf
+    for s in range(seg.shape[0]):
+        if s < n_seg or (s == covers and grand):
+            row = seg[s]
+            x_lo = min(x_lo, min(row[0], row[0] + row[3]) - row[6])
+            x_hi = max(x_hi, max(row[0], row[0] + row[3]) + row[6])
+    k0 = np.searchsorted(sc.xs, x_lo - sc.r_max - 1e-9)
+    k1 = max(k0, np.searchsorted(sc.xs, x_hi + sc.r_max + 1e-9, side="right"))
+    n = k1 - k0
+    xs, ys, zs, rs = sc.xs[k0:k1], sc.ys[k0:k1], sc.zs[k0:k1], sc.rs[k0:k1]
+    hit_a, hit_b, by_x = sc.hit_a, sc.hit_b, sc.by_x[k0:k1]
+    for s in range(n_seg):
+        row = seg[s]
+        _reach_test(
+            xs, ys, zs, rs, n, row[0], row[1], row[2], row[3], row[4], row[5], row[6], hit_a,
+            s == 0,
+        )  # fmt: skip
+    if n_seg == 0:
+        for k in range(n):
+            hit_a[k] = 0
+    if grand:
+        row = seg[covers]
+        _reach_test(
+            xs, ys, zs, rs, n, row[0], row[1], row[2], row[3], row[4], row[5], row[6], hit_b,
+            True,
+        )  # fmt: skip
+    else:
+        for k in range(n):
+            hit_b[k] = 0
+    cand, picked = sc.cand, sc.picked
+    n_a = 0
+    n_b = 0
+    for k in range(n):  # gathered without branches
+        i = by_x[k]
+        cand[n_a] = i
+        n_a += hit_a[k]
+        picked[n_b] = i
+        n_b += hit_b[k]
+    p = sc.buf[4]
+    for r in range(3):
+        p[r] = T[r, 3]
+    for s in range(n_b):
+        _sphere_row(obs_c, obs_r, picked[s], p, a, sc.rows[s])
+    return n_a, n_b
 
 
 class _Scratch(NamedTuple):
@@ -371,20 +617,25 @@ class _Scratch(NamedTuple):
 
     T: np.ndarray  # (4, 4)
     R: np.ndarray  # (3, 3)
-    cand: np.ndarray  # (obstacles,) int64
-    cand_h: np.ndarray  # (obstacles,)
-    cand_rad: np.ndarray  # (obstacles,)
+    cand: np.ndarray  # (obstacles,) int64: the spheres the link can touch
+    picked: np.ndarray  # (obstacles,) int64: the spheres its child's covers can touch
+    rows: np.ndarray  # (obstacles, 7): their terms (_sphere_row)
     ax: np.ndarray  # (3,)
     buf: np.ndarray  # (8, 3)
     rng: np.ndarray  # (joints, 3): each range's (cos, sin) of its middle and half width
     starts: np.ndarray  # (3 * intervals + 1,)
     ends: np.ndarray  # (3 * intervals + 1,)
     la: np.ndarray  # (covers of a frame, 5)
-    sub: np.ndarray  # (obstacles,) int64
+    seg: np.ndarray  # (items of a frame + 2, 7): capsules of the link and its child's covers
+    pts: np.ndarray  # (items + covers of a frame, 4): the link's spheres and those covers
     by_x: np.ndarray  # (obstacles,) int64: the obstacles ordered by their centre's x
     xs: np.ndarray  # (obstacles,): their x, ascending
+    ys: np.ndarray  # (obstacles,): their y, in that order
+    zs: np.ndarray  # (obstacles,): their z
+    rs: np.ndarray  # (obstacles,): their radii
+    hit_a: np.ndarray  # (obstacles,) uint8, in that order
+    hit_b: np.ndarray  # (obstacles,) uint8
     r_max: float  # the largest obstacle radius [m]
-    sub_d: np.ndarray  # (obstacles, 5)
 
 
 @njit(cache=True)
@@ -392,6 +643,7 @@ def _scratch(
     obs_c: np.ndarray,
     obs_r: np.ndarray,
     n_intervals: int,
+    item_start: np.ndarray,
     cover_start: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
@@ -405,30 +657,42 @@ def _scratch(
         rng[j, 2] = 0.5 * (hi[j] - lo[j])
     by_x = np.argsort(obs_c[:, 0], kind="mergesort")
     xs = np.empty(n_obs)
+    ys = np.empty(n_obs)
+    zs = np.empty(n_obs)
+    rs = np.empty(n_obs)
     r_max = 0.0
     for k in range(n_obs):
-        xs[k] = obs_c[by_x[k], 0]
+        i = by_x[k]
+        xs[k], ys[k], zs[k], rs[k] = obs_c[i, 0], obs_c[i, 1], obs_c[i, 2], obs_r[i]
         r_max = max(r_max, obs_r[k])
     max_covers = 0
     for f in range(cover_start.shape[0] - 1):
         max_covers = max(max_covers, cover_start[f + 1] - cover_start[f])
+    max_items = 0
+    for f in range(item_start.shape[0] - 1):
+        max_items = max(max_items, item_start[f + 1] - item_start[f])
     return _Scratch(
         np.empty((4, 4)),
         np.empty((3, 3)),
         np.empty(n_obs, dtype=np.int64),
-        np.empty(n_obs),
-        np.empty(n_obs),
+        np.empty(n_obs, dtype=np.int64),
+        np.empty((n_obs, 7)),
         np.empty(3),
         np.empty((8, 3)),
         rng,
         np.empty(3 * n_intervals + 1),
         np.empty(3 * n_intervals + 1),
         np.empty((max_covers, 5)),
-        np.empty(n_obs, dtype=np.int64),
+        np.empty((max_items + 2, 7)),
+        np.empty((max_items + max_covers, 4)),
         by_x,
         xs,
+        ys,
+        zs,
+        rs,
+        np.zeros(n_obs, dtype=np.uint8),
+        np.zeros(n_obs, dtype=np.uint8),
         r_max,
-        np.empty((n_obs, 5)),
     )
 
 
@@ -474,7 +738,7 @@ def vo_forward_pass(
     Returns:
         ``(blocked, jumps)``: joints with no free angle at all, and joints that jumped.
     """
-    sc = _scratch(obs_c, obs_r, phis.shape[0], cover_start, lo, hi)
+    sc = _scratch(obs_c, obs_r, phis.shape[0], item_start, cover_start, lo, hi)
     return _forward_pass(
         origins,
         axes,
@@ -544,9 +808,6 @@ def _forward_pass(
     blocked = 0
     jumps = 0
     _place_covers(F, 0, cover_start, cover_local, cover_world)
-    cand = sc.cand
-    cand_h = sc.cand_h
-    cand_rad = sc.cand_rad
     ax = sc.ax
     buf = sc.buf
     starts = sc.starts
@@ -557,29 +818,20 @@ def _forward_pass(
     for j in range(n):
         compose(F[j], origins[j], T)
         sa, sb = joint_pulls(T, axes[j], F[j + 1], p, b, j, window, tip_weight)
-        # the obstacles that either interval test below can reach from this pivot
-        span = extent[j] + (extent[j + 1] if j + 1 < n else 0.0) + cover_max + inflate
-        n_cand = 0
         _rot(T, axes[j], ax)
-        # only the slab of x within reach can pass the test below (the candidates come in the
-        # order of x; the intervals' order does not change the free pieces)
-        half = span + sc.r_max + 1e-9
-        k0 = np.searchsorted(sc.xs, T[0, 3] - half)
-        k1 = np.searchsorted(sc.xs, T[0, 3] + half, side="right")
-        for kk in range(k0, k1):
-            i = sc.by_x[kk]
-            dx = obs_c[i, 0] - T[0, 3]
-            dy = obs_c[i, 1] - T[1, 3]
-            dz = obs_c[i, 2] - T[2, 3]
-            lim = span + obs_r[i]
-            dd = dx * dx + dy * dy + dz * dz
-            if dd <= lim * lim:
-                cand[n_cand] = i
-                h = ax[0] * dx + ax[1] * dy + ax[2] * dz
-                cand_h[n_cand] = h
-                cand_rad[n_cand] = np.sqrt(max(0.0, dd - h * h))
-                n_cand += 1
         rng = sc.rng[j]
+        grand = j + 2 <= n
+        if grand:  # the grandchild's covers, for the lookahead and the spheres they can touch
+            _grand_covers(
+                T, axes[j], F[j + 1], F[j + 2], j + 2, cover_start, cover_local, cover_r,
+                inflate, buf, sc.la,
+            )  # fmt: skip
+        # the obstacles the link and the covers can reach from this pivot (span: with any angle)
+        span = extent[j] + (extent[j + 1] if j + 1 < n else 0.0) + cover_max + inflate
+        n_cand, n_rows = _near_body(
+            T, ax, j + 1, grand, item_start, item_kind, item_vec, item_len, item_rho, span,
+            cover_start, cover_r, inflate, obs_c, obs_r, rng, sc,
+        )  # fmt: skip
         want = q[j]
         amp = np.sqrt(sa * sa + sb * sb)
         if amp > 1e-15:
@@ -602,39 +854,17 @@ def _forward_pass(
             inflate,
             phis,
             deltas,
-            cand,
+            sc.cand,
             n_cand,
             buf,
             rng,
         )
         ok = False
-        if j + 2 <= n:
-            more = _lookahead_intervals_rng(
-                T,
-                axes[j],
-                F[j + 1],
-                F[j + 2],
-                j + 2,
-                cover_start,
-                cover_local,
-                cover_r,
-                obs_c,
-                obs_r,
-                inflate,
-                extent[j] + extent[j + 1],
-                phis,
-                deltas,
-                count,
-                cand,
-                n_cand,
-                cand_h,
-                cand_rad,
-                buf,
-                rng,
-                sc.la,
-                sc.sub,
-                sc.sub_d,
-            )
+        if grand:
+            more = _grand_pairs(
+                cover_start[j + 2], cover_start[j + 3], cover_r, inflate, sc.la, sc.rows,
+                n_rows, buf, rng, phis, deltas, count,
+            )  # fmt: skip
             if more > count:
                 plo, phi, ok = free_piece_into(
                     lo[j], hi[j], q_ref[j], phis, deltas, more, PAD, starts, ends
@@ -891,7 +1121,7 @@ def vo_solve(
     cap = 2 * nitems * (obs_c.shape[0] + cover_local.shape[0]) + 1
     phis = np.empty(cap)
     deltas = np.empty(cap)
-    sc = _scratch(obs_c, obs_r, cap, cover_start, lo, hi)
+    sc = _scratch(obs_c, obs_r, cap, item_start, cover_start, lo, hi)
     xyz = np.ascontiguousarray(obs_c.T)
     gap = np.empty(obs_r.shape[0])
     q_last = np.empty(n)

@@ -32,7 +32,6 @@ from vofabrik.vo import (
     _joint_intervals,
     _lookahead_intervals,
     _place_covers,
-    _rot,
     backward_pass_deflect,
 )
 
@@ -107,9 +106,6 @@ def oriented_forward_pass(
     jumps = 0
     _place_covers(F, 0, cover_start, cover_local, cover_world)
     cand = np.empty(obs_c.shape[0], dtype=np.int64)
-    cand_h = np.empty(obs_c.shape[0])
-    cand_rad = np.empty(obs_c.shape[0])
-    ax = np.empty(3)
     buf = np.empty((8, 3))
     cover_max = 0.0
     for i in range(cover_r.shape[0]):
@@ -138,18 +134,13 @@ def oriented_forward_pass(
         # the obstacles that either interval test below can reach from this pivot
         span = extent[j] + (extent[j + 1] if j + 1 < n else 0.0) + cover_max + inflate
         n_cand = 0
-        _rot(T, axes[j], ax)
         for i in range(obs_c.shape[0]):
             dx = obs_c[i, 0] - T[0, 3]
             dy = obs_c[i, 1] - T[1, 3]
             dz = obs_c[i, 2] - T[2, 3]
             lim = span + obs_r[i]
-            dd = dx * dx + dy * dy + dz * dz
-            if dd <= lim * lim:
+            if dx * dx + dy * dy + dz * dz <= lim * lim:
                 cand[n_cand] = i
-                h = ax[0] * dx + ax[1] * dy + ax[2] * dz
-                cand_h[n_cand] = h
-                cand_rad[n_cand] = np.sqrt(max(0.0, dd - h * h))
                 n_cand += 1
         want = q[j]
         amp = np.sqrt(sa * sa + sb * sb)
@@ -191,14 +182,11 @@ def oriented_forward_pass(
                 obs_c,
                 obs_r,
                 inflate,
-                extent[j] + extent[j + 1],
                 phis,
                 deltas,
                 count,
                 cand,
                 n_cand,
-                cand_h,
-                cand_rad,
                 buf,
             )
             if more > count:
