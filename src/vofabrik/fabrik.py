@@ -76,7 +76,7 @@ def _place(p: np.ndarray, i: int, anchor: int, length: float) -> None:
         p[i] = p[anchor] + d * (length / r)
 
 
-@kernel
+@njit(cache=True, inline="always")
 def best_angle(want: float, lo: float, hi: float, current: float) -> float:
     """The angle in ``[lo, hi]`` closest on the circle to ``want``.
 
@@ -165,7 +165,7 @@ def joint_pull(
     return alpha, beta
 
 
-@kernel
+@njit(cache=True, inline="always")
 def joint_pulls(
     T: np.ndarray,
     axis: np.ndarray,

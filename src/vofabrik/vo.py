@@ -53,7 +53,7 @@ def _rot(M: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
         out[r] = M[r, 0] * v[0] + M[r, 1] * v[1] + M[r, 2] * v[2]
 
 
-@kernel
+@njit(cache=True, inline="always")
 def _place_covers(
     F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: np.ndarray, out: np.ndarray
 ) -> None:
@@ -64,7 +64,7 @@ def _place_covers(
             out[i, r] = fr[r, 0] * x[0] + fr[r, 1] * x[1] + fr[r, 2] * x[2] + fr[r, 3]
 
 
-@kernel
+@njit(cache=True, inline="always")
 def _joint_intervals_rng(
     T: np.ndarray,
     axis_local: np.ndarray,
@@ -161,7 +161,7 @@ def _turned(
     )
 
 
-@kernel
+@njit(cache=True, inline="always")
 def _grand_covers(
     T: np.ndarray,
     axis_local: np.ndarray,
@@ -210,7 +210,7 @@ def _grand_covers(
     return h_lo, h_hi, r_lo, r_hi, rho_max
 
 
-@kernel
+@njit(cache=True, inline="always")
 def _sphere_row(
     obs_c: np.ndarray, obs_r: np.ndarray, k: int, p: np.ndarray, a: np.ndarray, row: np.ndarray
 ) -> None:
@@ -225,7 +225,7 @@ def _sphere_row(
     row[6] = obs_r[k]
 
 
-@kernel
+@njit(cache=True, inline="always")
 def _grand_pairs(
     g0: int,
     g1: int,
@@ -484,7 +484,7 @@ def _bounding_capsule(pts: np.ndarray, i0: int, i1: int, seg: np.ndarray) -> Non
     seg[6] = reach + BODY_SLACK
 
 
-@kernel
+@njit(cache=True, inline="always")
 def _near_body(
     T: np.ndarray,
     a: np.ndarray,
@@ -525,7 +525,7 @@ def _near_body(
     n_pts = 0
     covers = seg.shape[0] - 1
     if hw < ARC_HW:
-        sweep = 2.0 * np.sin(0.5 * (hw + RANGE_GAP))
+        sweep = rng[3]
         v = sc.buf[2]
         for it in range(item_start[f], item_start[f + 1]):
             _rot(T, item_vec[it], v)
@@ -622,7 +622,7 @@ class _Scratch(NamedTuple):
     rows: np.ndarray  # (obstacles, 7): their terms (_sphere_row)
     ax: np.ndarray  # (3,)
     buf: np.ndarray  # (8, 3)
-    rng: np.ndarray  # (joints, 3): each range's (cos, sin) of its middle and half width
+    rng: np.ndarray  # (joints, 4): each range's (cos, sin) of its middle, half width, sweep
     starts: np.ndarray  # (3 * intervals + 1,)
     ends: np.ndarray  # (3 * intervals + 1,)
     la: np.ndarray  # (covers of a frame, 5)
@@ -649,12 +649,14 @@ def _scratch(
     hi: np.ndarray,
 ) -> _Scratch:
     n_obs = obs_c.shape[0]
-    rng = np.empty((lo.shape[0], 3))
+    rng = np.empty((lo.shape[0], 4))
     for j in range(lo.shape[0]):  # the joints' ranges [lo, hi] for the interval tests
         mid = 0.5 * (lo[j] + hi[j])
         rng[j, 0] = np.cos(mid)
         rng[j, 1] = np.sin(mid)
         rng[j, 2] = 0.5 * (hi[j] - lo[j])
+        # how far the range can move a point, per metre from the axis (see _near_body)
+        rng[j, 3] = 2.0 * np.sin(0.5 * (rng[j, 2] + RANGE_GAP)) if rng[j, 2] < ARC_HW else 2.0
     by_x = np.argsort(obs_c[:, 0], kind="mergesort")
     xs = np.empty(n_obs)
     ys = np.empty(n_obs)

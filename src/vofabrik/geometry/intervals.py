@@ -27,8 +27,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.kernel import kernel
-
 EMPTY = -1.0
 FULL = 4.0  # > π: the whole circle
 
@@ -222,7 +220,7 @@ def free_piece(
     return free_piece_into(lo, hi, ref, phis, deltas, count, pad, starts, ends)
 
 
-@kernel
+@njit(cache=True, inline="always")
 def free_piece_into(
     lo: float,
     hi: float,

@@ -106,7 +106,7 @@ def _rot_product(a: np.ndarray, b: np.ndarray) -> tuple[float, ...]:
     )
 
 
-@kernel
+@njit(cache=True, inline="always")
 def compose(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """Write the product of two rigid transforms ``a @ b`` into ``out`` (all ``(4, 4)``)."""
     for i in range(3):
