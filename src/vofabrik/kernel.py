@@ -47,7 +47,10 @@ def kernel(fn: F) -> F:
     """``njit(cache=True)`` without numba's reference counting (see the module's docstring).
 
     (An ``inline="always"`` function needs no such decorator: it is compiled into its caller,
-    with the caller's options.)
+    with the caller's options. Small helpers called once per joint or per pair are better so: a
+    call passes every array argument by value, several machine words apiece; the IK's forward
+    pass spent more time pushing its helpers' arguments than in their arithmetic until they were
+    compiled into it, 2026-12-21.)
     """
     options: dict[str, Any] = {"cache": True}
     if UNCOUNTED:

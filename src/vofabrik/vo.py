@@ -9,6 +9,12 @@ holds the joint's angle at the start of the step, so the link does not sweep thr
 on its way. A pass in which every joint found its piece ends in a configuration that is inside the
 range and clear by construction (for the sphere covers); the caller still checks it and the
 motion to it.
+
+Only the spheres that the link and its child's covers can reach while the joint stays within its
+range are tested (:func:`_near_body`): an interval that misses the range changes no free piece,
+so the passes are those of a test of every sphere, bit for bit (``tests/test_vo_culling.py``).
+The per-joint helpers are compiled into the pass (``inline="always"``): a call passes each array
+argument by value, several machine words apiece, which had cost the pass more than its arithmetic.
 """
 
 from __future__ import annotations
