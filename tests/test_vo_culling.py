@@ -84,10 +84,10 @@ def test_the_culled_forward_pass_is_the_full_one(name):
         rate = RATES[case % len(RATES)]
         q, obs_c, obs_r, target, lo, hi = _random_case(arm, rng, rate)
         free = _passes(arm, cm, q, np.zeros((0, 3)), np.zeros(0), target, lo, hi, passes=1)
-        for culled, full in _passes(arm, cm, q, obs_c, obs_r, target, lo, hi):
+        both = _passes(arm, cm, q, obs_c, obs_r, target, lo, hi)
+        for culled, full in both:
             assert culled == full, (name, case, rate)
         # the spheres changed the first pass (blocked joints, jumps or other angles), so the
         # comparison covers intervals that meet the range
-        first = _passes(arm, cm, q, obs_c, obs_r, target, lo, hi, passes=1)[0][0]
-        hindered += first != free[0][0]
+        hindered += both[0][0] != free[0][0]
     assert hindered >= 6, hindered

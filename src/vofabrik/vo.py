@@ -303,61 +303,6 @@ def _grand_pairs(
     return m
 
 
-@kernel
-def _lookahead_intervals_rng(
-    T: np.ndarray,
-    axis_local: np.ndarray,
-    F_child: np.ndarray,
-    F_grand: np.ndarray,
-    g: int,
-    cover_start: np.ndarray,
-    cover_local: np.ndarray,
-    cover_r: np.ndarray,
-    obs_c: np.ndarray,
-    obs_r: np.ndarray,
-    inflate: float,
-    phis: np.ndarray,
-    deltas: np.ndarray,
-    m: int,
-    cand: np.ndarray,
-    n_cand: int,
-    buf: np.ndarray,
-    rng: np.ndarray,
-    la: np.ndarray,
-    rows: np.ndarray,
-) -> int:
-    """Add the intervals of the grandchild link (frame ``g``), held at its current angle, against
-    the spheres ``cand[:n_cand]``.
-
-    The spheres covering frame ``g`` ride rigidly on joint ``j``'s child as they do now. This is
-    a soft constraint (the next joint could still turn them clear): the caller drops it when
-    it leaves no free angle. ``rng``: as in :func:`_joint_intervals_rng`. ``la`` ``(covers of a
-    frame, 5)`` and ``rows`` ``(n_cand, 7)`` are scratch space: the covers
-    (:func:`_grand_covers`) and the candidates near the box their axial and radial coordinates
-    span (:func:`_sphere_row`; the others fail every cover's circle test).
-    """
-    if n_cand == 0:
-        return m  # no obstacle in reach: no interval to add (the covers need not be placed)
-    h_lo, h_hi, r_lo, r_hi, rho_max = _grand_covers(
-        T, axis_local, F_child, F_grand, g, cover_start, cover_local, cover_r, inflate, buf, la
-    )
-    p = buf[4]
-    a = buf[5]
-    n_rows = 0
-    for ck in range(n_cand):
-        k = cand[ck]
-        row = rows[n_rows]
-        _sphere_row(obs_c, obs_r, k, p, a, row)
-        lim = row[6] + rho_max + 1e-9
-        dh = max(0.0, h_lo - row[3], row[3] - h_hi)
-        dr = max(0.0, r_lo - row[5], row[5] - r_hi)
-        n_rows += dh * dh + dr * dr <= lim * lim  # kept or overwritten, without a branch
-    return _grand_pairs(
-        cover_start[g], cover_start[g + 1], cover_r, inflate, la, rows, n_rows, buf, rng,
-        phis, deltas, m,
-    )  # fmt: skip
-
-
 #: ``(cos m, sin m, hw)`` of an unbounded range: no interval is left out.
 _ANY_RANGE = np.array([1.0, 0.0, np.inf])
 
@@ -431,29 +376,37 @@ def _lookahead_intervals(
     n_cand,
     buf,
 ) -> int:
-    """:func:`_lookahead_intervals_rng` keeping every interval (for :mod:`vofabrik.vo_orient`)."""
-    return _lookahead_intervals_rng(
-        T,
-        axis_local,
-        F_child,
-        F_grand,
-        g,
-        cover_start,
-        cover_local,
-        cover_r,
-        obs_c,
-        obs_r,
-        inflate,
-        phis,
-        deltas,
-        m,
-        cand,
-        n_cand,
-        buf,
-        _ANY_RANGE,
-        np.empty((cover_start[g + 1] - cover_start[g], 5)),
-        np.empty((n_cand, 7)),
+    """Add the intervals of the grandchild link (frame ``g``), held at its current angle, against
+    the spheres ``cand[:n_cand]``, keeping every interval (for :mod:`vofabrik.vo_orient`; the
+    forward pass of this module takes only the spheres its range can reach, see
+    :func:`_near_body`); returns the new count.
+
+    The spheres covering frame ``g`` ride rigidly on joint ``j``'s child as they do now. This is
+    a soft constraint (the next joint could still turn them clear): the caller drops it when
+    it leaves no free angle. Only the candidates near the box of the covers' axial and radial
+    coordinates get a row (:func:`_sphere_row`); the others fail every cover's circle test.
+    """
+    if n_cand == 0:
+        return m  # no obstacle in reach: no interval to add (the covers need not be placed)
+    la = np.empty((cover_start[g + 1] - cover_start[g], 5))
+    rows = np.empty((n_cand, 7))
+    h_lo, h_hi, r_lo, r_hi, rho_max = _grand_covers(
+        T, axis_local, F_child, F_grand, g, cover_start, cover_local, cover_r, inflate, buf, la
     )
+    p = buf[4]
+    a = buf[5]
+    n_rows = 0
+    for ck in range(n_cand):
+        row = rows[n_rows]
+        _sphere_row(obs_c, obs_r, cand[ck], p, a, row)
+        lim = row[6] + rho_max + 1e-9
+        dh = max(0.0, h_lo - row[3], row[3] - h_hi)
+        dr = max(0.0, r_lo - row[5], row[5] - r_hi)
+        n_rows += dh * dh + dr * dr <= lim * lim  # kept or overwritten, without a branch
+    return _grand_pairs(
+        cover_start[g], cover_start[g + 1], cover_r, inflate, la, rows, n_rows, buf, _ANY_RANGE,
+        phis, deltas, m,
+    )  # fmt: skip
 
 
 @njit(cache=True, inline="always")
