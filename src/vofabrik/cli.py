@@ -104,7 +104,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     scene = load_scene(args.scene)
     with StopBetweenSteps(args.timeout) as stop:  # Ctrl-C / --timeout: stop after a step
-        traj = plan(scene, on_step=stop, fallback=args.fallback)
+        traj = plan(scene, on_step=stop, fallback=args.fallback, solver=args.solver)
     traj = stop.finish(traj)
     traj.to_json(args.output)  # atomic; a partial run is written too, marked partial
     for i, g in enumerate(traj.goals):
@@ -120,8 +120,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if traj.steps:
         median = f", median {1e3 * float(np.median(times)):.3f} ms per step" if times else ""
         bridge = f" ({len(bridged)} bridged, computed in {sum(bridged):.1f} s)" if bridged else ""
+        wall = sum(times) / len(times) if times else 0.0
+        mean = f", mean {1e3 * wall:.3f} ms" if times else ""
         print(
-            f"{len(traj.steps)} steps{bridge}{median}; "
+            f"{len(traj.steps)} steps{bridge}{median}{mean}; "
             f"wrote {args.output}" + (f" (partial: {stop.reason})" if traj.partial else "")
         )
     if traj.partial:
@@ -324,6 +326,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="when the local planner stalls: rrt (the default of a bare --fallback) follows a "
         "global tip path, bridge plans the arm back out of the passage from a home and threads "
         "it the way it came out (see docs/fallback.md); also the scene key fallback",
+    )
+    pl.add_argument(
+        "--solver",
+        choices=("auto", "diffik", "vo-fabrik"),
+        default="auto",
+        help="how each step is solved: auto (the default: differential IK, with VO-FABRIK where "
+        "the chain is straight and it falls short), or either one alone (see docs/algorithm.md)",
     )
     pl.set_defaults(func=_cmd_plan)
     ck = sub.add_parser("check", help="check a trajectory independently with FCL")

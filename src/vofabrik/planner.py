@@ -24,6 +24,8 @@ from vofabrik import fallback as fallback_
 from vofabrik import fast_step, motion_check, safety, seed, tip_vo, vo, vo_orient
 from vofabrik import goal as tipgoal
 from vofabrik import near as near_
+from vofabrik.diffik.settings import DiffIKSettings
+from vofabrik.diffik.stepper import DiffStepper
 from vofabrik.errors import InvalidInputError
 from vofabrik.geometry import frame as frame_
 from vofabrik.geometry import grid
@@ -110,6 +112,11 @@ SWEEP_SPACING = 0.02
 #: With ``relieve``: a variant replaces the first that passes only if it makes at least this
 #: fraction of its progress towards the goal.
 RELIEF_PROGRESS = 0.9
+#: The step solvers :func:`plan` takes (``solver=``): differential IK first, VO-FABRIK where
+#: it does better on a straight chain (``auto``); or either one alone.
+SOLVERS = ("auto", "diffik", "vo-fabrik")
+#: A differential-IK step that makes this share of the tip step it asked for is taken as it is.
+ACCEPT = 0.5
 
 
 @dataclass(frozen=True)
@@ -393,6 +400,14 @@ class _Run:
         lo = np.maximum(self.robot.lower, q - self.rate)
         hi = np.minimum(self.robot.upper, q + self.rate)
         return np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+
+    def obstacles(self, near: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Centres ``(k, 3)`` and radii ``(k,)`` [m] of the spheres ``near`` over the step from
+        ``t``: themselves when static, moving ones covered along their sweep."""
+        if len(self.arr.moving) == 0:
+            sl = self.sliced(near)
+            return sl.centers, sl.radii
+        return _interval_spheres(self.arr, near, t, t + self.ts)
 
     def near(self, q: np.ndarray, t: float, distance: float) -> np.ndarray:
         """Indices of the spheres within ``distance`` of the arm at ``q`` over the step."""
@@ -886,6 +901,75 @@ class _Run:
         return None
 
 
+class _Stepper:
+    """The planner's step towards a position goal, by the chosen solver (:data:`SOLVERS`).
+
+    ``auto``: a differential-IK step (:mod:`vofabrik.diffik`) towards the tip's next point on
+    the straight line to the goal; where it makes less than :data:`ACCEPT` of that step and the
+    chain is straight (the tip's own line is then outside the Jacobian's range, and moving the
+    tip back along it needs a bend first), the VO-FABRIK step too, and the one that gets closer
+    to the goal is taken. Where no differential-IK step passes its check the arm holds (a
+    static scene), or the VO-FABRIK step decides (moving spheres: holding may be unsafe).
+    Each step's record names the solver that made it.
+    """
+
+    def __init__(self, run: _Run, solver: str, settings: DiffIKSettings | None = None) -> None:
+        self.run = run
+        self.solver = solver
+        use_diff = solver != "vo-fabrik"
+        self.diff = DiffStepper(run, run.scene.margin, settings) if use_diff else None
+        #: the last held differential-IK step of a static scene: (arrays, key, clearance, subs)
+        self._held: tuple[_Arrays, bytes, float, int] | None = None
+
+    def step(self, q: np.ndarray, goal: np.ndarray, t: float):
+        """``(q, status, iterations, residual, clearance, substeps, solver)`` or None (as
+        :meth:`_Run.step`, with the solver's name)."""
+        run = self.run
+        if self.diff is None:
+            out = run.step(q, goal, t)
+            return None if out is None else (*out, "vo-fabrik")
+        static = len(run.arr.moving) == 0
+        key = q.tobytes() + goal.tobytes()
+        held = self._held
+        if static and held is not None and held[0] is run.arr and held[1] == key:
+            return q.copy(), StepStatus.HELD, 0, 0.0, held[2], held[3], "diffik"
+        self._held = None
+        tip = run.tip(q)
+        dist = _norm(goal - tip)
+        want = min(run.scene.max_speed * run.ts, dist)
+        target = tip + (goal - tip) * (want / dist) if dist > 0 else tip
+        found = self.diff.step(q, target, t)
+        best = None
+        if found is not None:
+            new_tip = run.tip(found.q)
+            status = StepStatus.SHORTENED if found.shortened else StepStatus.MOVED
+            best = (
+                found.q, status, found.iterations, _norm(new_tip - target), found.clearance,
+                found.substeps, "diffik",
+            )  # fmt: skip
+            progress = dist - _norm(goal - new_tip)
+            if progress >= ACCEPT * want or self.solver == "diffik":
+                return best
+        points = kinematics.points(run.robot.origins, run.robot.axes, q)
+        if self.solver == "auto" and (not static or seed.straight_line(points) is not None):
+            out = run.step(q, goal, t)
+            if out is not None and out[1] is not StepStatus.HELD:
+                if best is None or _norm(goal - run.tip(out[0])) < _norm(goal - run.tip(best[0])):
+                    return (*out, "vo-fabrik")
+            if best is None:
+                return None if out is None else (*out, "vo-fabrik")
+        if best is not None:
+            return best
+        if not static:
+            out = run.step(q, goal, t)
+            return None if out is None else (*out, "vo-fabrik")
+        ok, clear, sub = run.motion(q, q, t, run.step_near(q, t))
+        if not ok:
+            return None
+        self._held = (run.arr, key, clear, sub)
+        return q.copy(), StepStatus.HELD, 0, 0.0, clear, sub, "diffik"
+
+
 class _OrientedRun(_Run):
     """A run that also steers the tip's direction or orientation (see ``docs/orientation.md``)."""
 
@@ -1318,6 +1402,8 @@ def plan(
     on_step: Callable[[StepRecord], None] | None = None,
     fallback: bool | str | fallback_.RRT | bridge_.BridgeSettings | None = None,
     sensor: Sensor | None = None,
+    solver: str = "auto",
+    diffik: DiffIKSettings | None = None,
 ) -> Trajectory:
     """Plan the tip through the scene's goals, in order, with VO-FABRIK.
 
@@ -1337,6 +1423,11 @@ def plan(
             effect at its start time is voxelised into spheres and planned against, as static
             (see :mod:`vofabrik.scene.sensed`); the frames used are recorded in
             ``meta["sensor"]``, so :func:`vofabrik.check` can verify each step against its frame.
+        solver: How a step towards a position goal is made (:data:`SOLVERS`): ``"auto"``
+            (differential IK, with VO-FABRIK where the chain is straight and the differential
+            step falls short), ``"diffik"`` or ``"vo-fabrik"`` alone. Goals with a direction or
+            orientation and the fallbacks' own steps use VO-FABRIK.
+        diffik: Settings of the differential-IK step (default :class:`DiffIKSettings`).
 
     Returns:
         The trajectory; every configuration in it is inside the joint limits and clear by the
@@ -1349,6 +1440,10 @@ def plan(
     """
     if not (isinstance(resolution, (int, float)) and math.isfinite(resolution) and resolution > 0):
         raise InvalidInputError("resolution", resolution, "must be a positive finite number [m]")
+    if solver not in SOLVERS:
+        raise InvalidInputError("solver", solver, f"expected one of {', '.join(SOLVERS)}")
+    if diffik is not None and not isinstance(diffik, DiffIKSettings):
+        raise InvalidInputError("diffik", diffik, "expected a DiffIKSettings")
     validate_start(scene)
     choice = scene.fallback if fallback is None else fallback
     bridge_cfg = bridge_.settings(choice)
@@ -1356,6 +1451,7 @@ def plan(
     tip_paths: list[dict] = []
     bridges: list[dict] = []
     run = _OrientedRun(scene, resolution) if scene.orientations else _Run(scene, resolution)
+    stepper = _Stepper(run, solver, diffik)
     sensor = sensor if sensor is not None else scene.sensor
     sensing = _Sensing(run, sensor) if sensor is not None else None
     if sensing is not None:
@@ -1467,18 +1563,17 @@ def plan(
                 if sensing is not None:
                     sensing.update(t)
                 t0 = time.perf_counter()
-                out = run.step(q, target, t)
+                out = stepper.step(q, target, t)
                 elapsed = time.perf_counter() - t0
                 if out is None:
                     status = GoalStatus.BLOCKED
                     reason = "the arm could not stay clear"
                     ended = True
                     break
-                q_new, st, iters, resid, clear, sub = out
+                q_new, st, iters, resid, clear, sub, used = out
                 t = t + scene.time_step
-                rec = StepRecord(
-                    t, gi, st, elapsed, iters, resid, clear, float(np.max(np.abs(q_new - q))), sub
-                )
+                dq = float(np.max(np.abs(q_new - q)))
+                rec = StepRecord(t, gi, st, elapsed, iters, resid, clear, dq, sub, solver=used)
                 q = _push(q_new, rec)
                 if sensing is not None:
                     sensing.commit()
@@ -1504,6 +1599,7 @@ def plan(
         "tolerance": scene.tolerance,
         "max_speed": scene.max_speed,
         "resolution": resolution,
+        "solver": solver,
     }
     if rrt is not None:
         meta["fallback"] = {"method": "rrt", "seed": rrt.seed, "tip_paths": tip_paths}

@@ -77,6 +77,8 @@ class StepRecord:
         substeps: Configurations checked along the motion.
         angle_error: For a goal with a direction or orientation, the tip's angle error to it
             after the step [rad]; None (and absent from the file) otherwise.
+        solver: The step's solver, ``"diffik"`` or ``"vo-fabrik"`` (:func:`vofabrik.plan`'s
+            ``solver``); None (and absent from the file) for the fallbacks' steps.
     """
 
     time: float
@@ -89,6 +91,7 @@ class StepRecord:
     joint_displacement: float
     substeps: int
     angle_error: float | None = None
+    solver: str | None = None
 
 
 @dataclass(frozen=True)
@@ -116,7 +119,7 @@ class GoalRecord:
 
 
 #: Record fields written only when set (the position-only files stay as they were).
-_OPTIONAL = frozenset({"direction", "orientation", "angle_tolerance", "angle_error"})
+_OPTIONAL = frozenset({"direction", "orientation", "angle_tolerance", "angle_error", "solver"})
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,1 @@
+"""Differential IK: the planner's step that moves every joint at once (compiled)."""

@@ -1,0 +1,117 @@
+"""The differential-IK planning step: solve, check the motion, retry or shorten.
+
+A :class:`DiffStepper` makes one planning step with :func:`vofabrik.diffik.step.solve_step`
+towards a tip target and accepts it only if the planner's exact motion check passes. When the
+check fails it solves again with more clearance (:attr:`DiffIKSettings.retries`), then tries
+the motion shortened to a half and a quarter. It never returns an unchecked configuration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from vofabrik.diffik import step as kernel
+from vofabrik.diffik.settings import DiffIKSettings
+from vofabrik.robot import Robot
+
+#: Shares of the solved motion tried when every solve's motion fails its check.
+SHORTER = (0.5, 0.25)
+
+
+class StepRun(Protocol):
+    """What the stepper needs of a planning run (:class:`vofabrik.planner` provides it)."""
+
+    robot: Robot
+    rate: np.ndarray
+
+    def step_near(self, q: np.ndarray, t: float) -> np.ndarray: ...
+
+    def obstacles(self, near: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def motion(
+        self, q0: np.ndarray, q1: np.ndarray, t0: float, near: np.ndarray | None = None
+    ) -> tuple[bool, float, int]: ...
+
+
+@dataclass(frozen=True)
+class DiffStep:
+    """A checked differential-IK step.
+
+    Attributes:
+        q: The configuration reached [rad] ``(n,)``.
+        iterations: Linearisations made, over all tries.
+        residual: Tip distance to the target [m].
+        clearance: Smallest clearance over the motion's checked configurations [m].
+        substeps: Configurations checked along the motion.
+        shortened: Whether the motion was cut short after every full solve failed its check.
+    """
+
+    q: np.ndarray
+    iterations: int
+    residual: float
+    clearance: float
+    substeps: int
+    shortened: bool
+
+
+def self_pairs(robot: Robot) -> np.ndarray:
+    """Capsule pairs checked for self-collision, ``(p, 2)``: frames at least two apart."""
+    f = np.asarray(robot.capsules.frame)
+    i, k = np.triu_indices(len(f), 1)
+    keep = np.abs(f[i] - f[k]) >= 2
+    return np.ascontiguousarray(np.stack([i[keep], k[keep]], axis=1).astype(np.int64))
+
+
+def rest_angles(robot: Robot) -> np.ndarray:
+    """The angles the posture term pulls towards: each range's middle (0 where unbounded)."""
+    lo, hi = robot.lower, robot.upper
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    return np.ascontiguousarray(np.where(bounded, 0.5 * (lo + hi), 0.0))
+
+
+class DiffStepper:
+    """Differential-IK steps for one planning run (see the module's docstring)."""
+
+    def __init__(self, run: StepRun, margin: float, settings: DiffIKSettings | None = None):
+        self.run = run
+        self.settings = settings if settings is not None else DiffIKSettings()
+        self.pairs = self_pairs(run.robot)
+        self.rest = rest_angles(run.robot)
+        s = self.settings
+        self._params = [s.params(margin)] + [s.params(margin, e) for e in s.retries]
+
+    def solve(self, q: np.ndarray, target: np.ndarray, obs_c, obs_r, k: int = 0):
+        """The kernel's ``(q, iterations, residual)`` for try ``k`` (unchecked)."""
+        r, c = self.run.robot, self.run.robot.capsules
+        return kernel.solve_step(
+            r.origins, r.axes, r.lower, r.upper, self.run.rate, self.rest,
+            c.frame, c.a, c.b, c.radius, self.pairs, obs_c, obs_r,
+            np.ascontiguousarray(q, dtype=np.float64),
+            np.ascontiguousarray(target, dtype=np.float64), self._params[k],
+        )  # fmt: skip
+
+    def step(self, q: np.ndarray, target: np.ndarray, t: float) -> DiffStep | None:
+        """A checked step from ``q`` at time ``t`` towards tip ``target``, or None."""
+        run = self.run
+        near = run.step_near(q, t)
+        obs_c, obs_r = run.obstacles(near, t)
+        iters = 0
+        q_new = q
+        resid = 0.0
+        for k in range(len(self._params)):
+            q_new, it, resid = self.solve(q, target, obs_c, obs_r, k)
+            iters += int(it)
+            if np.array_equal(q_new, q):
+                return None
+            ok, clear, sub = run.motion(q, q_new, t, near)
+            if ok:
+                return DiffStep(q_new, iters, float(resid), clear, sub, False)
+        for share in SHORTER:
+            q_short = q + share * (q_new - q)
+            ok, clear, sub = run.motion(q, q_short, t, near)
+            if ok:
+                return DiffStep(q_short, iters, float(resid), clear, sub, True)
+        return None
