@@ -109,17 +109,22 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     traj.to_json(args.output)  # atomic; a partial run is written too, marked partial
     for i, g in enumerate(traj.goals):
         angle = "" if g.angle_error is None else f", angle error {g.angle_error:.3f} rad"
-        how = {"fallback": " (fallback)", "bridge": " (bridge)"}.get(g.method.value, "")
+        how = {"fallback": " (fallback)", "bridge": " (bridge)", "search": " (search)"}.get(
+            g.method.value, ""
+        )
         why = f" ({g.reason})" if g.reason else ""
         print(
             f"goal {i} {list(g.position)}: {g.status.value}{how}{why} after {g.steps} steps, "
             f"tip {g.distance * 1e3:.1f} mm away{angle}"
         )
     bridged = [s.compute_time for s in traj.steps if s.status.value == "bridged"]
-    times = [s.compute_time for s in traj.steps if s.status.value != "bridged"]
+    searched = [s.compute_time for s in traj.steps if s.status.value == "searched"]
+    times = [s.compute_time for s in traj.steps if s.status.value not in ("bridged", "searched")]
     if traj.steps:
         median = f", median {1e3 * float(np.median(times)):.3f} ms per step" if times else ""
         bridge = f" ({len(bridged)} bridged, computed in {sum(bridged):.1f} s)" if bridged else ""
+        if searched:
+            bridge += f" ({len(searched)} from a stall search of {sum(searched):.2f} s)"
         wall = sum(times) / len(times) if times else 0.0
         mean = f", mean {1e3 * wall:.3f} ms" if times else ""
         print(

@@ -24,6 +24,7 @@ from vofabrik import fallback as fallback_
 from vofabrik import fast_step, motion_check, safety, seed, tip_vo, vo, vo_orient
 from vofabrik import goal as tipgoal
 from vofabrik import near as near_
+from vofabrik.diffik.search import Search, SearchSettings
 from vofabrik.diffik.settings import DiffIKSettings
 from vofabrik.diffik.stepper import DiffStepper
 from vofabrik.errors import InvalidInputError
@@ -117,6 +118,8 @@ RELIEF_PROGRESS = 0.9
 SOLVERS = ("auto", "diffik", "vo-fabrik")
 #: A differential-IK step that makes this share of the tip step it asked for is taken as it is.
 ACCEPT = 0.5
+#: Steps without 1 mm of progress after which the stall search runs (once per goal).
+SEARCH_AFTER = 8
 
 
 @dataclass(frozen=True)
@@ -1404,6 +1407,7 @@ def plan(
     sensor: Sensor | None = None,
     solver: str = "auto",
     diffik: DiffIKSettings | None = None,
+    search: bool | SearchSettings = True,
 ) -> Trajectory:
     """Plan the tip through the scene's goals, in order, with VO-FABRIK.
 
@@ -1428,6 +1432,10 @@ def plan(
             step falls short), ``"diffik"`` or ``"vo-fabrik"`` alone. Goals with a direction or
             orientation and the fallbacks' own steps use VO-FABRIK.
         diffik: Settings of the differential-IK step (default :class:`DiffIKSettings`).
+        search: When the local steps stall at a goal in a static scene, search a tree of
+            differential-IK steps over tip targets for a way on (:mod:`vofabrik.diffik.search`;
+            ``True``: default :class:`SearchSettings`; ``False``: never). Not with
+            ``solver="vo-fabrik"``. Its work is bounded by a number of steps.
 
     Returns:
         The trajectory; every configuration in it is inside the joint limits and clear by the
@@ -1444,12 +1452,18 @@ def plan(
         raise InvalidInputError("solver", solver, f"expected one of {', '.join(SOLVERS)}")
     if diffik is not None and not isinstance(diffik, DiffIKSettings):
         raise InvalidInputError("diffik", diffik, "expected a DiffIKSettings")
+    if not isinstance(search, (bool, SearchSettings)):
+        raise InvalidInputError("search", search, "expected True, False or a SearchSettings")
+    search_cfg = SearchSettings() if search is True else (search or None)
+    if solver == "vo-fabrik":
+        search_cfg = None
     validate_start(scene)
     choice = scene.fallback if fallback is None else fallback
     bridge_cfg = bridge_.settings(choice)
     rrt = None if bridge_cfg is not None else fallback_.settings(choice)
     tip_paths: list[dict] = []
     bridges: list[dict] = []
+    searches: list[dict] = []
     run = _OrientedRun(scene, resolution) if scene.orientations else _Run(scene, resolution)
     stepper = _Stepper(run, solver, diffik)
     sensor = sensor if sensor is not None else scene.sensor
@@ -1514,6 +1528,7 @@ def plan(
             best = np.inf
             since = 0
             bridged = False
+            searched = False
             while status is None:
                 dist = float(np.linalg.norm(run.tip(q) - goal))
                 target = goal if detour is None else detour.target(run.tip(q))
@@ -1526,6 +1541,38 @@ def plan(
                     break
                 if left < best - 1e-3:
                     best, since = left, 0
+                elif (
+                    since >= SEARCH_AFTER
+                    and not searched
+                    and detour is None
+                    and search_cfg is not None
+                    and stepper.diff is not None
+                    and len(run.scene_arr.moving) == 0
+                    and sensing is None
+                ):
+                    searched = True
+                    t0 = time.perf_counter()
+                    step_len = scene.max_speed * scene.time_step
+                    found = Search(stepper.diff, run.tip, step_len, scene.tolerance, search_cfg)
+                    res = found.run(q, goal, t)
+                    elapsed = time.perf_counter() - t0
+                    searches.append(
+                        {"goal": gi, "time": t, "found": res.found, "steps_solved": res.solved,
+                         "nodes": res.nodes, "path": len(res.path), "seconds": elapsed}
+                    )  # fmt: skip
+                    for k, sstep in enumerate(res.path):
+                        t = t + scene.time_step
+                        dq = float(np.max(np.abs(sstep.q - q)))
+                        rec = StepRecord(
+                            t, gi, StepStatus.SEARCHED, elapsed if k == 0 else 0.0,
+                            sstep.iterations, sstep.residual, sstep.clearance, dq,
+                            sstep.substeps, solver="diffik",
+                        )  # fmt: skip
+                        q = _push(sstep.q, rec)
+                        n_steps += 1
+                    if res.found:
+                        method, best, since = GoalMethod.SEARCH, np.inf, 0
+                    continue
                 elif since >= STALL_STEPS:
                     if rrt is not None and detours < rrt.tries:  # a global tip path from here
                         detours += 1
@@ -1607,6 +1654,8 @@ def plan(
         meta["sensor"] = sensing.record(len(steps))
     if bridge_cfg is not None:
         meta["fallback"] = {"method": "bridge", "seed": bridge_cfg.seed, "bridges": bridges}
+    if searches:
+        meta["search"] = searches
     return Trajectory(
         scene.robot.joint_names,
         np.array(positions),

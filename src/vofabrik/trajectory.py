@@ -42,6 +42,9 @@ class GoalMethod(enum.Enum):
     FALLBACK = "fallback"
     """The local planner stalled; the arm then followed a global tip path (an RRT's waypoints,
     see :mod:`vofabrik.fallback`) with the same VO-FABRIK steps."""
+    SEARCH = "search"
+    """The local steps stalled; a bounded tree search over tip targets with the same
+    differential-IK steps (:mod:`vofabrik.diffik.search`) found a way on (steps ``searched``)."""
     BRIDGE = "bridge"
     """The local planner stalled; the bridge fallback (:mod:`vofabrik.bridge`) took the arm
     there: back out of the passage planned from a home, a joint-space connection, then the
@@ -57,6 +60,9 @@ class StepStatus(enum.Enum):
     """A shorter tip step was taken after the full one failed its check."""
     HELD = "held"
     """No safe move: the arm kept its configuration (which was checked clear)."""
+    SEARCHED = "searched"
+    """A step of the path the stall search found (:mod:`vofabrik.diffik.search`), checked like
+    every step; the search's whole compute time is on its first step, 0 on the others."""
     BRIDGED = "bridged"
     """A step of the bridge fallback (:mod:`vofabrik.bridge`), checked like every step; the
     bridge's whole compute time is on its first step, 0 on the others."""

@@ -95,7 +95,17 @@ def _rows(
         if fi == 0:
             continue
         k = min(fi, n)
+        # a bounding sphere of the capsule rejects most spheres before the closest point
+        m0 = 0.5 * (wa[i, 0] + wb[i, 0])
+        m1 = 0.5 * (wa[i, 1] + wb[i, 1])
+        m2 = 0.5 * (wa[i, 2] + wb[i, 2])
+        u0, u1, u2 = wb[i, 0] - wa[i, 0], wb[i, 1] - wa[i, 1], wb[i, 2] - wa[i, 2]
+        bound = 0.5 * np.sqrt(u0 * u0 + u1 * u1 + u2 * u2) + cap_r[i] + detect
         for s in range(obs_r.shape[0]):
+            e0, e1, e2 = obs_c[s, 0] - m0, obs_c[s, 1] - m1, obs_c[s, 2] - m2
+            reach = bound + obs_r[s]
+            if e0 * e0 + e1 * e1 + e2 * e2 >= reach * reach:
+                continue
             x0, x1, x2 = _closest_on_segment(
                 wa[i, 0], wa[i, 1], wa[i, 2], wb[i, 0], wb[i, 1], wb[i, 2], obs_c[s]
             )
