@@ -33,7 +33,7 @@ class SearchSettings:
         seed: Seed of the sample generator.
     """
 
-    steps: int = 1500
+    steps: int = 600
     extend: int = 6
     greedy: int = 30
     grow: float = 0.3

@@ -25,6 +25,7 @@ class DiffIKSettings:
         clearance: Extra distance over the scene's margin that the constraints keep [m].
         gain: Share of a pair's excess distance it may close in one iteration.
         tolerance: The iterations stop when the tip is this close to its target [m].
+        min_gain: ... or when an iteration brought it less than this closer [m].
         qp_changes: Most active-set changes of one QP.
         retries: Extra clearance [m] of each further try when a step's motion check fails
             (the first try has none).
@@ -37,7 +38,8 @@ class DiffIKSettings:
     detect: float = 0.10
     clearance: float = 0.01
     gain: float = 0.5
-    tolerance: float = 1e-4
+    tolerance: float = 5e-4
+    min_gain: float = 1e-5
     qp_changes: int = 500
     retries: tuple[float, ...] = (0.01, 0.02)
 
@@ -46,7 +48,7 @@ class DiffIKSettings:
             raise InvalidInputError("iterations", self.iterations, "must be a positive integer")
         if not (isinstance(self.qp_changes, int) and self.qp_changes > 0):
             raise InvalidInputError("qp_changes", self.qp_changes, "must be a positive integer")
-        for name in ("cap", "damping", "detect", "gain", "tolerance"):
+        for name in ("cap", "damping", "detect", "gain", "tolerance", "min_gain"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InvalidInputError(name, v, "must be a positive finite number")
@@ -60,7 +62,7 @@ class DiffIKSettings:
 
     def params(self, margin: float, extra: float = 0.0) -> np.ndarray:
         """The kernel's parameter vector for a scene's ``margin`` plus ``extra`` [m]."""
-        p = np.empty(10)
+        p = np.empty(11)
         p[step.ITERS] = self.iterations
         p[step.CAP] = self.cap
         p[step.DAMPING] = self.damping
@@ -71,4 +73,5 @@ class DiffIKSettings:
         p[step.TOL] = self.tolerance
         p[step.QP_ITER] = self.qp_changes
         p[step.QP_TOL] = 1e-9
+        p[step.GAIN_MIN] = self.min_gain
         return p

@@ -23,7 +23,7 @@ from vofabrik.diffik import qp
 from vofabrik.robot import kinematics
 
 #: Parameter vector layout of :func:`solve_step` (``params``).
-ITERS, CAP, DAMPING, POSTURE, DETECT, DMIN, GAIN, TOL, QP_ITER, QP_TOL = range(10)
+ITERS, CAP, DAMPING, POSTURE, DETECT, DMIN, GAIN, TOL, QP_ITER, QP_TOL, GAIN_MIN = range(11)
 
 
 @njit(cache=True, inline="always")
@@ -202,8 +202,9 @@ def solve_step(
     q0: np.ndarray,
     target: np.ndarray,
     params: np.ndarray,
-) -> tuple[np.ndarray, int, float]:
-    """Iterate towards ``target`` ``(3,)`` from ``q0`` ``(n,)``: ``(q, iterations, residual)``.
+) -> tuple[np.ndarray, int, float, int]:
+    """Iterate towards ``target`` ``(3,)`` from ``q0`` ``(n,)``: ``(q, iterations, residual,
+    active-set changes)``.
 
     ``rate`` ``(n,)``: the most each joint may move over the step [rad]; ``rest`` ``(n,)``: the
     angles the posture term pulls towards; ``pairs`` ``(p, 2)``: the capsule pairs checked for
@@ -230,13 +231,16 @@ def solve_step(
     q = q0.copy()
     done = 0
     resid = 0.0
+    changes = 0
     for it in range(iters):
         _kin(origins, axes, cap_frame, cap_a, cap_b, q, fr, pts, ax, wa, wb)
         e0 = target[0] - pts[n, 0]
         e1 = target[1] - pts[n, 1]
         e2 = target[2] - pts[n, 2]
+        last = resid
         resid = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-        if resid <= params[TOL]:
+        # done at the target, or when an iteration no longer brings the tip closer
+        if resid <= params[TOL] or (it > 1 and last - resid < params[GAIN_MIN]):
             break
         for j in range(n):
             w0, w1, w2 = pts[n, 0] - pts[j, 0], pts[n, 1] - pts[j, 1], pts[n, 2] - pts[j, 2]
@@ -254,7 +258,8 @@ def solve_step(
             pts, ax, wa, wb, cap_frame, cap_r, pairs, obs_c, obs_r,
             params[DETECT], params[DMIN], params[GAIN], g, h,
         )  # fmt: skip
-        dq, _ = qp.solve(d, jac, f, lo, hi, g, h, m, int(params[QP_ITER]), params[QP_TOL])
+        dq, ch = qp.solve(d, jac, f, lo, hi, g, h, m, int(params[QP_ITER]), params[QP_TOL])
+        changes += ch
         for j in range(n):
             q[j] = min(upper[j], max(lower[j], q[j] + dq[j]))
         done = it + 1
@@ -263,4 +268,4 @@ def solve_step(
     e1 = target[1] - pts[n, 1]
     e2 = target[2] - pts[n, 2]
     resid = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-    return q, done, resid
+    return q, done, resid, changes

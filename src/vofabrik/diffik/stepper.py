@@ -84,7 +84,7 @@ class DiffStepper:
         self._params = [s.params(margin)] + [s.params(margin, e) for e in s.retries]
 
     def solve(self, q: np.ndarray, target: np.ndarray, obs_c, obs_r, k: int = 0):
-        """The kernel's ``(q, iterations, residual)`` for try ``k`` (unchecked)."""
+        """The kernel's ``(q, iterations, residual, changes)`` for try ``k`` (unchecked)."""
         r, c = self.run.robot, self.run.robot.capsules
         return kernel.solve_step(
             r.origins, r.axes, r.lower, r.upper, self.run.rate, self.rest,
@@ -102,7 +102,7 @@ class DiffStepper:
         q_new = q
         resid = 0.0
         for k in range(len(self._params)):
-            q_new, it, resid = self.solve(q, target, obs_c, obs_r, k)
+            q_new, it, resid, _ = self.solve(q, target, obs_c, obs_r, k)
             iters += int(it)
             if np.array_equal(q_new, q):
                 return None
