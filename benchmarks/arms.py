@@ -75,9 +75,9 @@ def home(r: Robot) -> np.ndarray:
 def clearance(r: Robot, q: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> float:
     c = r.capsules
     return float(
-        safety.clearance(r.origins, r.axes, c.frame, c.a, c.b, c.radius, q, centers, radii, np.inf)[
-            0
-        ]
+        safety.clearance(
+            r.origins, r.axes, c.frame, c.a, c.b, c.radius, r.self_check, q, centers, radii, np.inf
+        )[0]
     )
 
 

@@ -39,9 +39,9 @@ NO_RADII = np.zeros(0)
 def _clearance(r, q, centers=NO_CENTERS, radii=NO_RADII) -> float:
     c = r.capsules
     return float(
-        safety.clearance(r.origins, r.axes, c.frame, c.a, c.b, c.radius, q, centers, radii, np.inf)[
-            0
-        ]
+        safety.clearance(
+            r.origins, r.axes, c.frame, c.a, c.b, c.radius, r.self_check, q, centers, radii, np.inf
+        )[0]
     )
 
 

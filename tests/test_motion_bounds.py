@@ -79,6 +79,16 @@ def test_pruned_clearance_equals_all_pairs(arm):
         radii = rng.uniform(0.01, 0.1, 30)
         for cs, rs in ((centers, radii), (centers[:0], radii[:0])):
             got = safety.clearance(
-                arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q, cs, rs, np.inf
+                arm.origins,
+                arm.axes,
+                c.frame,
+                c.a,
+                c.b,
+                c.radius,
+                arm.self_check,
+                q,
+                cs,
+                rs,
+                np.inf,
             )
             assert tuple(got) == _clearance_all_pairs(arm, q, cs, rs)

@@ -143,7 +143,8 @@ def _check(arm, q0, q1, spheres, margin, t0=0.3, duration=0.2):
     radii = np.array([s.radius for s in spheres])
     vel = np.array([s.velocity for s in spheres]).reshape(-1, 3)
     return motion_check.motion_clearance(
-        arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q0, q1, t0, t0 + duration,
+        arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, arm.self_check, q0, q1, t0,
+        t0 + duration,
         centres, radii, vel, RES, margin + RES, margin,
     )  # fmt: skip
 

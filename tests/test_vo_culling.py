@@ -59,7 +59,7 @@ def _passes(arm, cm, q, obs_c, obs_r, target, lo, hi, passes=3):
             shared = (
                 arm.origins, arm.axes, lo, hi, q, qq, b, FF, pp, 3, 0.0, 0.0,
                 cm.item_start, cm.item_kind, cm.item_vec, cm.item_len, cm.item_rho, cm.extent,
-                obs_c, obs_r, cm.cover_start, cm.cover_local, cm.cover_r,
+                obs_c, obs_r, cm.cover_start, cm.cover_local, cm.cover_r, cm.cover_check,
                 np.empty((cm.cover_local.shape[0], 3)), INFLATE, np.empty(size), np.empty(size),
             )  # fmt: skip
             if culled:

@@ -19,7 +19,7 @@ def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
     ``STILL`` stop."""
     (origins, axes, lo, hi, q_ref, q_init, target, tol, max_iter, stuck, window, tip_weight, rest,
      item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
-     cover_start, cover_local, cover_r, inflate, link_r) = args  # fmt: skip
+     cover_start, cover_local, cover_r, cover_check, inflate, link_r) = args  # fmt: skip
     n = axes.shape[0]
     lengths = node_lengths(origins, axes)
     q = q_init.copy()
@@ -38,7 +38,7 @@ def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
         blocked, _ = vo._forward_pass(
             origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight, rest,
             item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
-            cover_start, cover_local, cover_r, cover_world, inflate, phis, deltas, sc,
+            cover_start, cover_local, cover_r, cover_check, cover_world, inflate, phis, deltas, sc,
         )  # fmt: skip
         flat += found
         if blocked:

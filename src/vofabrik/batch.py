@@ -230,12 +230,14 @@ def _vo_one(
     cover_start,
     cover_local,
     cover_r,
+    cover_check,
     inflate,
     link_r,
     cap_frame,
     cap_a,
     cap_b,
     cap_rad,
+    self_check,
     margin,
     near,
     rounds,
@@ -257,7 +259,7 @@ def _vo_one(
     best_q = start.copy()
     best = _tip_distance(origins, axes, start, target)
     best_d = safety.clearance(
-        origins, axes, cap_frame, cap_a, cap_b, cap_rad, start, obs_c, obs_r, np.inf
+        origins, axes, cap_frame, cap_a, cap_b, cap_rad, self_check, start, obs_c, obs_r, np.inf
     )[0]
     mask = np.zeros(m, dtype=np.bool_)
     idx = safety.near_spheres(
@@ -313,6 +315,7 @@ def _vo_one(
                     cover_start,
                     cover_local,
                     cover_r,
+                    cover_check,
                     inflate,
                     link_r,
                 )
@@ -320,7 +323,17 @@ def _vo_one(
                 if not found or res >= best:
                     continue
                 d = safety.clearance(
-                    origins, axes, cap_frame, cap_a, cap_b, cap_rad, q, obs_c, obs_r, np.inf
+                    origins,
+                    axes,
+                    cap_frame,
+                    cap_a,
+                    cap_b,
+                    cap_rad,
+                    self_check,
+                    q,
+                    obs_c,
+                    obs_r,
+                    np.inf,
                 )[0]
                 if d >= margin:
                     best_q = q
@@ -376,12 +389,14 @@ def _vo_batch(
     cover_start,
     cover_local,
     cover_r,
+    cover_check,
     inflate,
     link_r,
     cap_frame,
     cap_a,
     cap_b,
     cap_rad,
+    self_check,
     margin,
     near,
     rounds,
@@ -421,12 +436,14 @@ def _vo_batch(
             cover_start,
             cover_local,
             cover_r,
+            cover_check,
             inflate,
             link_r,
             cap_frame,
             cap_a,
             cap_b,
             cap_rad,
+            self_check,
             margin,
             near,
             rounds,
@@ -627,6 +644,7 @@ def _scene_batch(
             caps.a,
             caps.b,
             caps.radius,
+            robot.self_check,
             starts[r],
             obs_c,
             obs_r,
@@ -667,12 +685,14 @@ def _scene_batch(
             cm.cover_start,
             cm.cover_local,
             cm.cover_r,
+            cm.cover_check,
             margin + SCENE_SLACK,
             cm.link_radius,
             caps.frame,
             caps.a,
             caps.b,
             caps.radius,
+            robot.self_check,
             margin,
             SCENE_NEAR,
             SCENE_ROUNDS,

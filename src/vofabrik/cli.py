@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from vofabrik import robots
-from vofabrik.errors import UnknownNameError, VofabrikError
+from vofabrik.errors import InvalidInputError, UnknownNameError, VofabrikError
 from vofabrik.robot.model import Robot
 from vofabrik.solver import solve_ik
 
@@ -140,6 +140,61 @@ def _cmd_check(args: argparse.Namespace) -> int:
     report = check(scene, traj)
     print(report.summary())
     return EXIT_OK if report.ok else EXIT_FAILED
+
+
+def _cmd_srdf(args: argparse.Namespace) -> int:
+    import warnings
+
+    from vofabrik.robot import contact_sample
+    from vofabrik.robot.srdf import srdf_text
+
+    with warnings.catch_warnings():  # the pairs are written to the file instead
+        warnings.simplefilter("ignore", contact_sample.AllowedCollisionWarning)
+        robot = Robot.from_urdf(
+            args.urdf,
+            base_link=args.base_link,
+            tip_link=args.tip_link,
+            package_dirs=args.package_dir or None,
+        )
+    if args.samples < 1:
+        raise InvalidInputError("--samples", args.samples, "must be >= 1")
+    links = robot.capsule_links
+    frame = dict(robot.link_frames)
+    chain = [name for name in robot.link_frames if name in set(links)]
+    adjacent = [
+        (a, b) for i, a in enumerate(chain) for b in chain[i + 1 :] if abs(frame[a] - frame[b]) <= 1
+    ]
+    ranges = contact_sample.pair_ranges(
+        robot.origins, robot.axes, robot.lower, robot.upper, robot.capsules, args.samples
+    )
+    always = [p for p, (_, hi) in ranges.items() if hi <= 0.0]
+    never = [p for p, (lo, _) in ranges.items() if lo > 0.0]
+    sections = [
+        ("Adjacent", "links on the same or adjacent frames: never checked by vofabrik", adjacent),
+        (
+            "Always",
+            f"in contact (vofabrik's capsule cover) at every one of {args.samples} seeded "
+            "configurations",
+            always,
+        ),
+    ]
+    if args.never:
+        sections.append(
+            (
+                "Never",
+                f"clear (vofabrik's capsule cover) at every one of {args.samples} seeded "
+                "configurations: review before use, a pair disabled here is never checked",
+                never,
+            )
+        )
+    with open(args.output, "w", encoding="utf-8") as f:
+        f.write(srdf_text(robot.name, sections))
+    print(
+        f"wrote {args.output}: {len(adjacent)} adjacent, {len(always)} always in contact"
+        + (f", {len(never)} never in contact" if args.never else "")
+        + f" (of {len(ranges)} link pairs checked, {args.samples} configurations)"
+    )
+    return EXIT_OK
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
@@ -330,6 +385,27 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("scene")
     ck.add_argument("trajectory")
     ck.set_defaults(func=_cmd_check)
+    sr = sub.add_parser(
+        "srdf", help="write an SRDF of the link pairs to leave unchecked, for review (MoveIt's)"
+    )
+    sr.add_argument("urdf", help="URDF file")
+    sr.add_argument("-o", "--output", required=True, help="SRDF file to write")
+    sr.add_argument("--base-link", help="root of the chain (default the URDF's root)")
+    sr.add_argument("--tip-link", help="end of the chain (default the only leaf)")
+    sr.add_argument(
+        "--package-dir",
+        action="append",
+        help="folder holding the packages of package:// mesh paths (repeatable)",
+    )
+    sr.add_argument(
+        "--samples", type=int, default=10000, help="seeded configurations (default 10000)"
+    )
+    sr.add_argument(
+        "--never",
+        action="store_true",
+        help="also disable the pairs clear in every sample (MoveIt's 'Never'; review them)",
+    )
+    sr.set_defaults(func=_cmd_srdf)
     ex = sub.add_parser("experiment", help="the paper's cavity experiment and its Table 1")
     ex.add_argument(
         "-o",

@@ -115,3 +115,22 @@ class UnknownNameError(VofabrikError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message again
         return str(self.args[0])
+
+
+class SrdfError(VofabrikError, ValueError):
+    """An SRDF file that cannot be used; the message names the file and the element.
+
+    Attributes:
+        source: The file path that was read.
+        element: The element or link name at fault, or ``None``.
+    """
+
+    def __init__(self, message: str, *, source: str, element: str | None = None):
+        super().__init__(f"{source}: {message}")
+        self.source = source
+        self.element = element
+
+
+class AllowedCollisionWarning(UserWarning):
+    """Link pairs were found in contact at every sampled configuration and are not checked
+    (a robot loaded without an SRDF); the message lists them."""

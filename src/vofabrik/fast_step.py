@@ -61,6 +61,7 @@ def first_velocity_step(
     cap_a,
     cap_b,
     cap_r,
+    self_check,
     item_start,
     item_kind,
     item_vec,
@@ -70,6 +71,7 @@ def first_velocity_step(
     cover_start,
     cover_local,
     cover_r,
+    cover_check,
     link_r,
     reach,
     centers,
@@ -213,7 +215,7 @@ def first_velocity_step(
         q_new, it, _, found = vo.vo_solve(
             origins, axes, lo, hi, q, q_init, target, tol, iter_params[0], iter_params[2],
             iter_params[1], w, rest, item_start, item_kind, item_vec, item_len, item_rho, extent,
-            oc, orr, cover_start, cover_local, cover_r, inflate_ik, link_r,
+            oc, orr, cover_start, cover_local, cover_r, cover_check, inflate_ik, link_r,
         )  # fmt: skip
         tried_q[k], tried_it[k], tried_found[k] = q_new, it, found
         iters += it
@@ -242,7 +244,7 @@ def first_velocity_step(
         # holds every sphere that can come within `need` of it there), and passing it adds
         # nothing to the figures
         ok, d, checked = motion_check.motion_clearance(
-            origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, t, t + ts,
+            origins, axes, cap_frame, cap_a, cap_b, cap_r, self_check, q, q_new, t, t + ts,
             oc, orr, ov, res, need, margin,
         )  # fmt: skip
         if ok:

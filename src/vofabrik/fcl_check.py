@@ -1,10 +1,13 @@
 """The independent check of a trajectory, with FCL (through ``coal``) and Pinocchio.
 
 Nothing here is shared with the solver: link poses come from Pinocchio's forward kinematics of
-the robot's URDF, link shapes are the URDF's own collision shapes (cylinders stay cylinders, not
-our capsules), obstacles keep their own shapes (boxes stay boxes; a point cloud is its points),
-and every distance is FCL's. The motion between two points is sampled at sub-steps spaced so that
-no point of the arm moves more than ``resolution`` between samples, by a bound computed here.
+the robot's URDF, link shapes are the URDF's own collision shapes (cylinders stay cylinders and
+meshes stay the meshes, loaded by Pinocchio from the files the robot's were resolved to, not our
+capsules), obstacles keep their own shapes (boxes stay boxes; a point cloud is its points), and
+every distance is FCL's. The link pairs checked against each other are those on frames two or
+more apart, less the robot's allowed collisions (its SRDF's, or the sampled ones), by name. The
+motion between two points is sampled at sub-steps spaced so that no point of the arm moves more
+than ``resolution`` between samples, by a bound computed here.
 
 Install with ``pip install "vofabrik[check]"``.
 """
@@ -59,7 +62,8 @@ class CheckReport:
         distance_queries: FCL distance calls made.
         min_obstacle_clearance: Smallest FCL distance from the arm to an obstacle [m] (``inf``
             when none came within the broad-phase reach).
-        min_self_clearance: Smallest FCL distance between non-adjacent links [m].
+        min_self_clearance: Smallest FCL distance between non-adjacent links that are not an
+            allowed pair [m].
         margin: The scene's margin [m]; a clearance below it is a violation.
         goals_reached: Per goal, whether the tip came within the tolerance (measured here).
         violations: The failed checks (the first 50 of each kind).
@@ -224,6 +228,27 @@ def _z_to(d: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * K + (1 - c) * (K @ K)
 
 
+def _with_mesh_files(urdf: str, files: dict[str, str], links: set[str]) -> str:
+    """The URDF text for Pinocchio: each collision mesh's file name replaced by the file it
+    resolved to when the robot was loaded (so Pinocchio reads the same files, whatever their
+    URI), and the collision shapes of links off the chain (never checked) dropped."""
+    if not files:
+        return urdf
+    from lxml import etree
+
+    root = etree.fromstring(urdf.encode("utf-8"))
+    for link in root.iterfind("link"):
+        for col in link.findall("collision"):
+            if link.get("name") not in links:
+                link.remove(col)
+                continue
+            for mesh in col.iterfind("geometry/mesh"):
+                name = mesh.get("filename")
+                if name in files:
+                    mesh.set("filename", files[name])
+    return etree.tostring(root, encoding="unicode")
+
+
 class _Arm:
     """The robot in Pinocchio, with its URDF collision geometry."""
 
@@ -233,11 +258,10 @@ class _Arm:
             raise VofabrikError("the robot carries no URDF text; build it with Robot.from_urdf")
         self.pin = pin
         self.coal = coal
+        text = _with_mesh_files(robot.urdf, dict(robot.mesh_paths), set(robot.link_frames))
         try:
-            self.model = pin.buildModelFromXML(robot.urdf)
-            self.geom = pin.buildGeomFromUrdfString(
-                self.model, robot.urdf, pin.GeometryType.COLLISION
-            )
+            self.model = pin.buildModelFromXML(text)
+            self.geom = pin.buildGeomFromUrdfString(self.model, text, pin.GeometryType.COLLISION)
         except (ValueError, RuntimeError) as exc:  # urdfdom is stricter than our reader
             msg = " ".join(str(exc).split())
             raise VofabrikError(
@@ -252,12 +276,14 @@ class _Arm:
         base = self.model.frames[self.model.getFrameId(robot.base_link)]
         self.base_inv = None
         self.frame_of: list[int] = []
+        self.link_of: list[str] = []
         self.objects: list[int] = []
         for k, go in enumerate(self.geom.geometryObjects):
             link = self.model.frames[go.parentFrame].name
             if link in robot.link_frames:
                 self.objects.append(k)
                 self.frame_of.append(robot.link_frames[link])
+                self.link_of.append(link)
         self.base_frame_id = self.model.getFrameId(robot.base_link)
         del base
         self.joint_ids = [self.model.getJointId(n) for n in robot.joint_names]
@@ -408,11 +434,13 @@ def check(
 
     bounds = arm.bounds()
     frames = np.array(arm.frame_of)
+    allowed = {a.key for a in robot.allowed_collisions}
     pairs = [
         (i, k)
         for i in range(len(frames))
         for k in range(i + 1, len(frames))
         if abs(int(frames[i]) - int(frames[k])) >= 2
+        and frozenset((arm.link_of[i], arm.link_of[k])) not in allowed
     ]
     req = coal.DistanceRequest()
     state: dict[str, Any] = {"queries": 0, "obs": np.inf, "self": np.inf, "samples": 0}
@@ -477,8 +505,8 @@ def check(
                 add(
                     ViolationKind.SELF_COLLISION,
                     at,
-                    f"links {arm.objects[i]} and "
-                    f"{arm.objects[k]}: {d:.5f} m < margin {scene.margin} m",
+                    f"links {arm.link_of[i]!r} and "
+                    f"{arm.link_of[k]!r}: {d:.5f} m < margin {scene.margin} m",
                 )
 
     def lever(q: np.ndarray) -> np.ndarray:

@@ -219,21 +219,22 @@ _MAX_CHECKED = 5000
 
 
 @njit(cache=True)
-def _motion_pairs(cap_frame, start, idx, tab, obs_v, duration):
+def _motion_pairs(cap_frame, self_check, start, idx, tab, obs_v, duration):
     """The pairs and the rate [m per unit of motion] at which each pair's distance can change.
 
     Capsule ``i`` against each sphere of its list (``start``, ``idx``: CSR; the rate: the
-    capsule's bound ``tab[i, 0]`` plus the sphere's travel), then every capsule pair not on the
-    same or adjacent frames (the outer capsule's bound relative to the inner one's frame ``f``,
-    ``tab[outer, f]``). Returns ``(pi, pk, n_obs, rate)``: the pairs' capsule and sphere or
-    second capsule, how many are sphere pairs (they come first), the rates.
+    capsule's bound ``tab[i, 0]`` plus the sphere's travel), then every capsule pair of
+    ``self_check`` (``Robot.self_check``: never on the same or adjacent frames; the outer
+    capsule's bound relative to the inner one's frame ``f``, ``tab[outer, f]``). Returns
+    ``(pi, pk, n_obs, rate)``: the pairs' capsule and sphere or second capsule, how many are
+    sphere pairs (they come first), the rates.
     """
     m = cap_frame.shape[0]
     n_obs = idx.shape[0]
     n_self = 0
     for i in range(m):
         for k in range(i + 1, m):
-            if abs(cap_frame[k] - cap_frame[i]) > 1:
+            if self_check[i, k]:
                 n_self += 1
     pi = np.empty(n_obs + n_self, dtype=np.int64)
     pk = np.empty(n_obs + n_self, dtype=np.int64)
@@ -247,7 +248,7 @@ def _motion_pairs(cap_frame, start, idx, tab, obs_v, duration):
             p += 1
     for i in range(m):
         for k in range(i + 1, m):
-            if abs(cap_frame[k] - cap_frame[i]) <= 1:
+            if not self_check[i, k]:
                 continue
             lo, hi = (i, k) if cap_frame[i] < cap_frame[k] else (k, i)
             pi[p], pk[p], rate[p] = i, k, tab[hi, cap_frame[lo]]
@@ -502,6 +503,7 @@ def motion_clearance(
     cap_a,
     cap_b,
     cap_r,
+    self_check,
     q0,
     q1,
     t0,
@@ -517,15 +519,16 @@ def motion_clearance(
 
     Obstacles move with ``obs_v`` ``(m, 3)`` [m/s] from ``obs_c`` (their centres at time 0).
     The pairs: each capsule against the spheres that can come within ``need`` [m] of it over
-    the motion, and every pair of capsules on frames more than one apart. Each pair's distance
-    changes by at most its *rate* times the fraction of the motion covered (distance is
-    1-Lipschitz in the motion): the capsule's bound (:func:`capsule_motion_table`, capped by its
-    speed at ``q0`` plus :func:`capsule_accel_table`) plus the sphere's own speed, or for two
-    capsules the outer one's bound relative to the inner one's frame. Each pair has a *floor*,
-    ``need - resolution / 2``, and must be ``need`` clear at every configuration checked; a pair
-    less than ``need`` clear at ``q0`` (only a run's start can be: it is accepted from the
-    margin) has ``margin`` for both. The end must be ``need`` clear (the next motion starts
-    there).
+    the motion, and every pair of capsules that ``self_check`` ``(m, m)`` bool marks
+    (``Robot.self_check``: never on the same or adjacent frames, nor allowed collisions). Each
+    pair's distance changes by at most its *rate* times the fraction of the motion covered
+    (distance is 1-Lipschitz in the motion): the capsule's bound (:func:`capsule_motion_table`,
+    capped by its speed at ``q0`` plus :func:`capsule_accel_table`) plus the sphere's own
+    speed, or for two capsules the outer one's bound relative to the inner one's frame. Each
+    pair has a *floor*, ``need - resolution / 2``, and must be ``need`` clear at every
+    configuration checked; a pair less than ``need`` clear at ``q0`` (only a run's start can
+    be: it is accepted from the margin) has ``margin`` for both. The end must be ``need``
+    clear (the next motion starts there).
 
     From the last accepted configuration (values ``d_a``), each pair is proved above its floor
     for ``(d_a - floor) / rate`` of the motion further, or further by :func:`_second_order`. The
@@ -565,7 +568,7 @@ def motion_clearance(
             tab[i, j] = min(tab[i, j], rel0[i, j] + acc[i, j])
     # capsule i and a sphere close in by at most travel[i] + the spheres' travel
     start, idx = _capsule_lists(a, b, cap_r, c, obs_r, travel + (vmax * duration + need))
-    pi, pk, n_obs, rate = _motion_pairs(cap_frame, start, idx, tab, obs_v, duration)
+    pi, pk, n_obs, rate = _motion_pairs(cap_frame, self_check, start, idx, tab, obs_v, duration)
     pairs = (pi, pk, n_obs)
     P = pi.shape[0]
     floor = need - 0.5 * resolution

@@ -494,7 +494,7 @@ class _Run:
             if not static:
                 end_c = end_c + t1 * end_v
         d_end = safety.clearance(
-            r.origins, r.axes, c.frame, c.a, c.b, c.radius, q1, end_c, end_r, np.inf
+            r.origins, r.axes, c.frame, c.a, c.b, c.radius, r.self_check, q1, end_c, end_r, np.inf
         )[0]
         if d_end < self.need:
             return False, float(d_end), 1
@@ -513,6 +513,7 @@ class _Run:
             c.a,
             c.b,
             c.radius,
+            r.self_check,
             q0,
             q1,
             t0,
@@ -656,6 +657,7 @@ class _Run:
             cm.cover_start,
             cm.cover_local,
             cm.cover_r,
+            cm.cover_check,
             self.inflate,
             cm.link_radius,
         )
@@ -789,8 +791,9 @@ class _Run:
         r, c, cm = self.robot, self.robot.capsules, a.cm
         out = fast_step.first_velocity_step(
             r.origins, r.axes, r.lower, r.upper, self.rate, c.frame, c.a, c.b, c.radius,
-            cm.item_start, cm.item_kind, cm.item_vec, cm.item_len, cm.item_rho, cm.extent,
-            cm.cover_start, cm.cover_local, cm.cover_r, cm.link_radius, cm.reach,
+            r.self_check, cm.item_start, cm.item_kind, cm.item_vec, cm.item_len, cm.item_rho,
+            cm.extent, cm.cover_start, cm.cover_local, cm.cover_r, cm.cover_check, cm.link_radius,
+            cm.reach,
             a.centers, a.radii, a.velocities, tip_vo.DIRECTIONS, tip_vo.SPEEDS,
             self._fast_params, self._fast_iters, self._fast_variants, self._fast_scales,
             q, goal, t, have, direct, cache.ref_a, cache.ref_b, cache.superset,
@@ -958,6 +961,7 @@ class _OrientedRun(_Run):
             cm.cover_start,
             cm.cover_local,
             cm.cover_r,
+            cm.cover_check,
             self.inflate,
             cm.link_radius,
             10,
@@ -1268,6 +1272,7 @@ class _Sensing:
             c.a,
             c.b,
             c.radius,
+            r.self_check,
             run.scene.start,
             a.centers,
             a.radii,

@@ -48,11 +48,13 @@ def _pair_lower_bound(bs: np.ndarray, i: int, k: int) -> float:
 
 
 @njit(cache=True)
-def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, obs_c, obs_r, limit):
+def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, self_check, q, obs_c, obs_r, limit):
     """Smallest surface distance from the arm at ``q`` to obstacles and to itself [m].
 
-    Pairs of capsules on the same or adjacent frames are skipped. Obstacle spheres farther than
-    ``limit`` from a capsule's surface are skipped (the result is then ``min(true, limit)``).
+    Only the capsule pairs of ``self_check`` ``(m, m)`` bool (``Robot.self_check``: never those
+    on the same or adjacent frames, nor allowed collisions) are tested against each other.
+    Obstacle spheres farther than ``limit`` from a capsule's surface are skipped (the result is
+    then ``min(true, limit)``).
 
     Returns:
         ``(clearance, kind, i, k)``: the distance, ``0`` for an obstacle (capsule ``i``, sphere
@@ -78,7 +80,7 @@ def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, q, obs_c, obs_r, li
             if d < best:
                 best, kind, bi, bk = d, 0, i, k
         for k in range(i + 1, m):
-            if abs(cap_frame[k] - cap_frame[i]) <= 1:
+            if not self_check[i, k]:
                 continue
             if _pair_lower_bound(bs, i, k) >= best:
                 continue  # the pair cannot be closer than the best so far

@@ -192,6 +192,7 @@ def _no_geometry(n: int) -> dict[str, np.ndarray]:
         "cover_start": z,
         "cover_local": np.zeros((0, 3)),
         "cover_r": np.zeros(0),
+        "cover_check": np.zeros((0, 0), dtype=np.bool_),
     }
 
 
@@ -242,6 +243,7 @@ def _solve_oriented(
             g["cover_start"],
             g["cover_local"],
             g["cover_r"],
+            g["cover_check"],
             0.0,
             np.zeros(n),
             STALL_ITER,

@@ -86,6 +86,7 @@ def _joint_intervals_rng(
     cover_start: np.ndarray,
     cover_world: np.ndarray,
     cover_r: np.ndarray,
+    cover_check: np.ndarray,
     inflate: float,
     phis: np.ndarray,
     deltas: np.ndarray,
@@ -96,8 +97,10 @@ def _joint_intervals_rng(
 ) -> int:
     """Forbidden intervals of frame ``f``'s link rotating about joint frame ``T``; returns count.
 
-    Only the obstacle spheres ``cand[:n_cand]`` (those near the pivot) are considered; ``buf``
-    is scratch space ``(8, 3)``. ``rng = (cos m, sin m, hw)`` of the joint's range
+    Only the obstacle spheres ``cand[:n_cand]`` (those near the pivot) are considered, and of
+    the placed covers of frames ``0 .. f - 2`` those that ``cover_check[item, cover]`` marks
+    (:attr:`vofabrik.robot.collision_model.CollisionModel.cover_check`); ``buf`` is scratch
+    space ``(8, 3)``. ``rng = (cos m, sin m, hw)`` of the joint's range
     ``[m - hw, m + hw]``: intervals that miss it are left out (see
     :func:`vofabrik.geometry.intervals.point_interval_in_range`).
     """
@@ -135,6 +138,8 @@ def _joint_intervals_rng(
                 deltas[m] = dl
                 m += 1
         for i in range(last_placed):
+            if not cover_check[it, i]:
+                continue  # an allowed collision
             c = cover_world[i]
             dx, dy, dz = c[0] - p[0], c[1] - p[1], c[2] - p[2]
             lim = extent + cover_r[i] + inflate
@@ -323,6 +328,7 @@ def _joint_intervals(
     cover_start,
     cover_world,
     cover_r,
+    cover_check,
     inflate,
     phis,
     deltas,
@@ -346,6 +352,7 @@ def _joint_intervals(
         cover_start,
         cover_world,
         cover_r,
+        cover_check,
         inflate,
         phis,
         deltas,
@@ -682,6 +689,7 @@ def vo_forward_pass(
     cover_start,
     cover_local,
     cover_r,
+    cover_check,
     cover_world,
     inflate,
     phis,
@@ -724,6 +732,7 @@ def vo_forward_pass(
         cover_start,
         cover_local,
         cover_r,
+        cover_check,
         cover_world,
         inflate,
         phis,
@@ -757,6 +766,7 @@ def _forward_pass(
     cover_start,
     cover_local,
     cover_r,
+    cover_check,
     cover_world,
     inflate,
     phis,
@@ -812,6 +822,7 @@ def _forward_pass(
             cover_start,
             cover_world,
             cover_r,
+            cover_check,
             inflate,
             phis,
             deltas,
@@ -958,7 +969,7 @@ def _distance(x: np.ndarray, y: np.ndarray) -> float:
 def _iterate(
     origins, axes, lo, hi, q_ref, q, target, tol, max_iter, stuck, window, tip_weight, rest,
     item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
-    cover_start, cover_local, cover_r, inflate, link_r,
+    cover_start, cover_local, cover_r, cover_check, inflate, link_r,
     lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap, q_last,
 ):  # fmt: skip
     """:func:`vo_solve`'s iterations on its work arrays; returns ``(iterations, residual,
@@ -993,7 +1004,8 @@ def _iterate(
         blocked, _ = _forward_pass(
             origins, axes, lo, hi, q_ref, q, b, F, p, window, tip_weight, rest,
             item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
-            cover_start, cover_local, cover_r, cover_world, inflate, phis, deltas, sc,
+            cover_start, cover_local, cover_r, cover_check, cover_world, inflate, phis, deltas,
+            sc,
         )  # fmt: skip
         r = _distance(p[n], target)
         if found:
@@ -1053,6 +1065,7 @@ def vo_solve(
     cover_start,
     cover_local,
     cover_r,
+    cover_check,
     inflate,
     link_r,
 ):
@@ -1089,7 +1102,7 @@ def vo_solve(
     it, best, found = _iterate(
         origins, axes, lo, hi, q_ref, q, target, tol, max_iter, stuck, window, tip_weight, rest,
         item_start, item_kind, item_vec, item_len, item_rho, extent, obs_c, obs_r,
-        cover_start, cover_local, cover_r, inflate, link_r,
+        cover_start, cover_local, cover_r, cover_check, inflate, link_r,
         lengths, F, p, b, best_q, cover_world, phis, deltas, sc, xyz, gap, q_last,
     )  # fmt: skip
     return best_q, it, best, found

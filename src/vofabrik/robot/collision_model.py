@@ -35,6 +35,12 @@ class CollisionModel:
         tip_radius: Radius of the geometry at the tip [m] (the largest capsule of the last
             frame, 0 when it has none).
         link_radius: Largest radius of joint ``j``'s child link geometry [m], ``(n,)``.
+        item_capsule: The capsule (of ``Robot.capsules``) each item comes from, ``(k,)``.
+        cover_capsule: The capsule each cover sphere comes from, ``(c,)``.
+        cover_check: ``cover_check[it, i]``: whether item ``it`` is tested against cover
+            sphere ``i`` in the IK's self-avoidance, ``(k, c)`` bool: ``Robot.self_check`` of
+            their capsules (the IK tests an item of frame ``f`` against the covers of frames
+            ``0 .. f - 2`` only).
     """
 
     item_start: np.ndarray
@@ -49,6 +55,9 @@ class CollisionModel:
     extent: np.ndarray
     tip_radius: float
     link_radius: np.ndarray
+    item_capsule: np.ndarray
+    cover_capsule: np.ndarray
+    cover_check: np.ndarray
 
     @classmethod
     def from_robot(cls, robot: Robot, spacing: float = 0.03) -> CollisionModel:
@@ -58,18 +67,23 @@ class CollisionModel:
         nframes = n + 2
         items: list[list[tuple[int, np.ndarray, float, float]]] = [[] for _ in range(nframes)]
         covers: list[list[tuple[np.ndarray, float]]] = [[] for _ in range(nframes)]
+        item_cap: list[list[int]] = [[] for _ in range(nframes)]
+        cover_cap: list[list[int]] = [[] for _ in range(nframes)]
         for i in range(len(caps)):
             f = int(caps.frame[i])
             a, b, r = caps.a[i], caps.b[i], float(caps.radius[i])
             centres, radii = segment_spheres(a, b, r, spacing)
             covers[f].extend(zip(centres, radii))
+            cover_cap[f].extend([i] * len(radii))
             na, nb = np.linalg.norm(a), np.linalg.norm(b)
             if min(na, nb) < 1e-9 and max(na, nb) > 1e-9:
                 end = b if na < 1e-9 else a
                 length = float(np.linalg.norm(end))
                 items[f].append((SEGMENT, end / length, length, r))
+                item_cap[f].append(i)
             else:
                 items[f].extend((POINT, c, 0.0, float(rr)) for c, rr in zip(centres, radii))
+                item_cap[f].extend([i] * len(radii))
         item_start = np.zeros(nframes + 1, dtype=np.int64)
         cover_start = np.zeros(nframes + 1, dtype=np.int64)
         for f in range(nframes):
@@ -98,6 +112,9 @@ class CollisionModel:
         last = caps.frame == n
         last |= caps.frame == n + 1
         tip_radius = float(caps.radius[last].max()) if np.any(last) else 0.0
+        item_capsule = np.array([c for group in item_cap for c in group], dtype=np.int64)
+        cover_capsule = np.array([c for group in cover_cap for c in group], dtype=np.int64)
+        cover_check = np.ascontiguousarray(robot.self_check[np.ix_(item_capsule, cover_capsule)])
         return cls(
             item_start=item_start,
             item_kind=np.array([it[0] for it in flat], dtype=np.int64),
@@ -111,4 +128,7 @@ class CollisionModel:
             extent=extent,
             tip_radius=tip_radius,
             link_radius=link_radius,
+            item_capsule=item_capsule,
+            cover_capsule=cover_capsule,
+            cover_check=cover_check,
         )

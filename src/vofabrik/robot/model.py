@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -11,6 +11,8 @@ import numpy as np
 
 from vofabrik.errors import InvalidInputError, JointLimitError, UnknownNameError
 from vofabrik.robot import kinematics
+from vofabrik.robot.allowed import AllowedCollision, checked_pairs, self_check_mask
+from vofabrik.robot.mesh_cover import MeshCover
 
 
 def _frozen(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
@@ -28,17 +30,25 @@ class Capsules:
         a: First segment end in its frame [m], shape ``(m, 3)``.
         b: Second segment end in its frame [m], shape ``(m, 3)``.
         radius: Capsule radius [m], shape ``(m,)``.
+        link: The link each capsule belongs to (``m`` names); empty when not known, and then
+            each capsule counts as the link of its frame (``Robot.capsule_links``).
     """
 
     frame: np.ndarray
     a: np.ndarray
     b: np.ndarray
     radius: np.ndarray
+    link: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "frame", _frozen(self.frame, np.int64))
         for name in ("a", "b", "radius"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        object.__setattr__(self, "link", tuple(self.link))
+        if self.link and len(self.link) != len(self.frame):
+            raise InvalidInputError(
+                "link", self.link, f"expected {len(self.frame)} names, one per capsule"
+            )
 
     def __len__(self) -> int:
         return int(self.frame.shape[0])
@@ -66,6 +76,17 @@ class Robot:
         link_frames: Every link on the chain (fixed ones included) and the frame index it rides
             on (see :mod:`vofabrik.robot.kinematics`).
         urdf: The URDF text the chain was read from (used by the independent check).
+        allowed_collisions: Link pairs never checked against each other (an SRDF's
+            ``<disable_collisions>``, or the pairs in contact at every sampled configuration;
+            see :mod:`vofabrik.robot.allowed`).
+        mesh_paths: Each mesh file name of the URDF's collision shapes, as written there, and
+            the file it resolved to (used by the independent check).
+        mesh_covers: ``(link, mesh file name, cover)`` for each mesh shape of the chain's
+            links: the capsules fitted to it and how tight they are
+            (:class:`vofabrik.robot.mesh_cover.MeshCover`).
+        self_check: Which capsule pairs are checked for self-collision, ``(m, m)`` bool
+            (derived; :func:`vofabrik.robot.allowed.self_check_mask`). Every self-collision
+            test of the solver and its checks reads this mask.
     """
 
     name: str
@@ -80,6 +101,10 @@ class Robot:
     homes: Mapping[str, np.ndarray] = field(default_factory=dict)
     link_frames: Mapping[str, int] = field(default_factory=dict)
     urdf: str = field(default="", repr=False)
+    allowed_collisions: tuple[AllowedCollision, ...] = ()
+    mesh_paths: Mapping[str, str] = field(default_factory=dict, repr=False)
+    mesh_covers: tuple[tuple[str, str, MeshCover], ...] = field(default=(), repr=False)
+    self_check: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in ("origins", "axes", "lower", "upper", "velocity"):
@@ -87,40 +112,95 @@ class Robot:
         homes = {k: _frozen(v) for k, v in self.homes.items()}
         object.__setattr__(self, "homes", MappingProxyType(homes))
         object.__setattr__(self, "link_frames", MappingProxyType(dict(self.link_frames)))
+        object.__setattr__(self, "mesh_paths", MappingProxyType(dict(self.mesh_paths)))
+        object.__setattr__(self, "allowed_collisions", tuple(self.allowed_collisions))
+        mask = self_check_mask(self.capsules.frame, self.capsule_links, self.allowed_collisions)
+        object.__setattr__(self, "self_check", mask)
 
     # ---- construction -------------------------------------------------------------------------
 
     @classmethod
     def from_urdf(
-        cls, path: str | Path, base_link: str | None = None, tip_link: str | None = None
+        cls,
+        path: str | Path,
+        base_link: str | None = None,
+        tip_link: str | None = None,
+        *,
+        srdf: str | Path | None = None,
+        package_dirs: Sequence[str | Path] | str | Path | None = None,
     ) -> Robot:
         """Load the chain from ``base_link`` to ``tip_link`` of a URDF file.
 
-        The chain is kept in a cache keyed by the file's text (:mod:`vofabrik.robot.urdf_cache`;
-        ``VOFABRIK_CACHE_DIR=off`` turns it off), so a later process reads it back without
-        importing the URDF parser.
+        Collision meshes become tight covers of capsules (:mod:`vofabrik.robot.mesh_cover`),
+        their files found as ROS tools find them: ``package://NAME/rest`` in ``package_dirs``,
+        then in the folders of ``ROS_PACKAGE_PATH``, each holding package ``NAME`` as a
+        sub-folder (or being it), then the URDF's own folder (as PyBullet reads its files); a
+        relative path from the URDF's folder. A chain without meshes is kept in a cache keyed
+        by the file's text (:mod:`vofabrik.robot.urdf_cache`; ``VOFABRIK_CACHE_DIR=off`` turns
+        it off), so a later process reads it back without importing the URDF parser; the mesh
+        covers are cached by each mesh file's hash.
+
+        Allowed collisions: an SRDF's ``<disable_collisions>`` when ``srdf`` is given; without
+        one, the link pairs in contact at every configuration of a seeded sample (reported by
+        an :class:`vofabrik.errors.AllowedCollisionWarning`). Pairs on the same or adjacent
+        frames are never checked.
 
         Args:
             path: URDF file.
             base_link: Root of the chain; default the URDF's root link.
             tip_link: End of the chain; default the URDF's only leaf link.
+            srdf: SRDF file (MoveIt's semantic description) whose ``<disable_collisions>`` pairs
+                are not checked.
+            package_dirs: Folders to find ``package://`` files in (Pinocchio's argument).
 
         Raises:
-            UrdfError: The file is malformed, a link is missing, the links form no tree, or the
-                chain holds a joint type other than revolute, continuous or fixed.
+            UrdfError: The file is malformed, a link is missing, the links form no tree, the
+                chain holds a joint type other than revolute, continuous or fixed, or a mesh
+                file is missing (the message names the link and the path).
+            SrdfError: The SRDF cannot be read or names a link the URDF does not have.
         """
         from vofabrik.robot.urdf_cache import parse_chain
 
-        return cls(**parse_chain(Path(path), base_link=base_link, tip_link=tip_link))
+        kwargs = parse_chain(
+            Path(path), base_link=base_link, tip_link=tip_link, package_dirs=package_dirs
+        )
+        return cls._with_allowed(kwargs, srdf)
 
     @classmethod
     def from_urdf_string(
-        cls, text: str, base_link: str | None = None, tip_link: str | None = None
+        cls,
+        text: str,
+        base_link: str | None = None,
+        tip_link: str | None = None,
+        *,
+        srdf: str | Path | None = None,
+        package_dirs: Sequence[str | Path] | str | Path | None = None,
     ) -> Robot:
-        """Like :meth:`from_urdf`, from the URDF's XML text."""
+        """Like :meth:`from_urdf`, from the URDF's XML text (relative mesh paths from the
+        current folder)."""
         from vofabrik.robot.urdf_cache import parse_chain
 
-        return cls(**parse_chain(text, base_link=base_link, tip_link=tip_link))
+        kwargs = parse_chain(
+            text, base_link=base_link, tip_link=tip_link, package_dirs=package_dirs
+        )
+        return cls._with_allowed(kwargs, srdf)
+
+    @classmethod
+    def _with_allowed(cls, kwargs: dict, srdf: str | Path | None) -> Robot:
+        """The robot of ``parse_chain``'s ``kwargs`` with the SRDF's allowed pairs, or the
+        sampled ones (reported) without an SRDF."""
+        kwargs = dict(kwargs)
+        sampled = tuple(kwargs.pop("always_in_contact", ()))
+        names = kwargs.pop("all_links", ())
+        if srdf is not None:
+            from vofabrik.robot.srdf import read_srdf
+
+            return cls(**kwargs, allowed_collisions=read_srdf(Path(srdf), names))
+        if sampled:
+            from vofabrik.robot.contact_sample import report
+
+            report(kwargs["name"], sampled)
+        return cls(**kwargs, allowed_collisions=sampled)
 
     # ---- sizes and names ----------------------------------------------------------------------
 
@@ -136,6 +216,20 @@ class Robot:
     @property
     def tip_link(self) -> str:
         return self.link_names[-1]
+
+    @property
+    def capsule_links(self) -> tuple[str, ...]:
+        """The link of each capsule (``m`` names; a capsule of unknown link counts as its
+        frame's link)."""
+        if self.capsules.link:
+            return self.capsules.link
+        return tuple(self.link_names[int(f)] for f in self.capsules.frame)
+
+    @property
+    def self_pairs(self) -> np.ndarray:
+        """The capsule pairs checked for self-collision, rows ``(i, k)`` with ``i < k`` in
+        row-major order, ``(p, 2)`` int64 (the true entries of :attr:`self_check`)."""
+        return checked_pairs(self.self_check)
 
     def joint_index(self, name: str) -> int:
         """Index of joint ``name``; raises :class:`UnknownNameError` listing the joints."""

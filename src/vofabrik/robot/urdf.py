@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +14,8 @@ import yourdfpy
 from lxml import etree
 
 from vofabrik.errors import UnknownNameError, UnsupportedJointError, UrdfError
+from vofabrik.robot import mesh_path
+from vofabrik.robot.contact_sample import always_in_contact
 from vofabrik.robot.model import Capsules
 
 _MOVING = ("revolute", "continuous")
@@ -125,31 +129,41 @@ def _box_capsule(t: np.ndarray, size: np.ndarray):
     return _segment_capsule(t, half, float(np.hypot(*(rest / 2.0))))
 
 
-def _mesh_capsule(t: np.ndarray, mesh: Any, base_dir: Path | None, src: str, link: str):
-    import trimesh
+def _mesh_capsules(t: np.ndarray, mesh: Any, ctx: _MeshContext, link: str) -> list:
+    """The capsules covering a mesh shape, in the link frame (see :mod:`mesh_cover`)."""
+    from vofabrik.robot.mesh_cover import cover_file
 
     name = str(mesh.filename)
-    rel = name.split("://", 1)[-1]
-    candidates = [Path(rel)] + ([base_dir / rel] if base_dir else [])
-    path = next((p for p in candidates if p.is_file()), None)
-    if path is None:
-        raise UrdfError(
-            f"collision mesh {name!r} of link {link!r} not found (looked in "
-            f"{[str(p) for p in candidates]}); give the link a primitive collision shape",
-            source=src,
-            element=link,
-        )
-    loaded: Any = trimesh.load(path, force="mesh")
+    path = mesh_path.resolve(name, link, ctx.urdf_dir, ctx.package_dirs, ctx.source)
+    ctx.paths[name] = str(path)
     scale = np.ones(3) if mesh.scale is None else np.broadcast_to(mesh.scale, 3)
-    v = np.asarray(loaded.vertices) * scale
-    lo, hi = v.min(axis=0), v.max(axis=0)
-    centre = np.eye(4)
-    centre[:3, 3] = (lo + hi) / 2.0
-    return _box_capsule(t @ centre, hi - lo)
+    try:
+        cover = cover_file(path, np.asarray(scale, dtype=np.float64))
+    except (OSError, ValueError) as exc:
+        raise UrdfError(
+            f"collision mesh {name!r} of link {link!r} ({path}) cannot be read: {exc}",
+            source=ctx.source,
+            element=link,
+        ) from None
+    ctx.covers.append((link, name, cover))
+    R, p = t[:3, :3], t[:3, 3]
+    return [(R @ a + p, R @ b + p, float(r)) for a, b, r in zip(cover.a, cover.b, cover.radius)]
 
 
-def _link_capsules(link: Any, extra: list, base_dir: Path | None, src: str) -> list:
-    out = []
+@dataclass
+class _MeshContext:
+    """Where mesh files are looked for, and what was found (filled in while parsing)."""
+
+    urdf_dir: Path | None
+    package_dirs: tuple[Path, ...]
+    source: str
+    paths: dict[str, str] = field(default_factory=dict)
+    covers: list = field(default_factory=list)
+
+
+def _link_capsules(link: Any, extra: list, ctx: _MeshContext) -> list:
+    src = ctx.source
+    out: list = []
 
     def bad(what: str) -> UrdfError:
         return UrdfError(
@@ -176,7 +190,8 @@ def _link_capsules(link: Any, extra: list, base_dir: Path | None, src: str) -> l
                 raise bad(f"box size {size.tolist()} (3 finite sides >= 0 needed)")
             cap = _box_capsule(t, size)
         elif g.mesh is not None:
-            cap = _mesh_capsule(t, g.mesh, base_dir, src, link.name)
+            out += _mesh_capsules(t, g.mesh, ctx, link.name)
+            continue
         else:
             continue  # an unknown shape: capsules are read from the XML below
         out.append(cap)
@@ -262,14 +277,21 @@ def _path(base: str, tip: str, parent_joint: dict, src: str) -> list[Any]:
 
 
 def parse_chain(
-    source: Path | str, base_link: str | None = None, tip_link: str | None = None
+    source: Path | str,
+    base_link: str | None = None,
+    tip_link: str | None = None,
+    package_dirs: Sequence[str | Path] | str | Path | None = None,
 ) -> dict[str, Any]:
     """Extract the revolute chain from ``base_link`` to ``tip_link``; see ``Robot.from_urdf``.
 
     Returns:
-        The keyword arguments of :class:`vofabrik.robot.model.Robot`.
+        The keyword arguments of :class:`vofabrik.robot.model.Robot`, and ``all_links`` (every
+        link name of the URDF), ``always_in_contact`` (the link pairs in contact at every
+        sampled configuration, :mod:`vofabrik.robot.contact_sample`) and ``mesh_covers``
+        (``(link, mesh file name, MeshCover)`` of each mesh shape).
     """
     text, src, base_dir = _read(source)
+    ctx = _MeshContext(base_dir, mesh_path.package_dirs_of(package_dirs), src)
     urdf = _load(text, src)
     parent_joint, children, links = _tree(urdf, src)
     order = [lk.name for lk in urdf.robot.links]
@@ -299,20 +321,19 @@ def parse_chain(
     velocity: list[float] = []
     names: list[str] = []
     link_names = [base_link]
-    frame_idx, ca, cb, cr = [], [], [], []
+    frame_idx, ca, cb, cr, cl = [], [], [], [], []
     acc = np.eye(4)  # current link frame relative to the last moving frame
 
     link_frames: dict[str, int] = {}
 
     def add_geometry(link_name: str) -> None:
         link_frames[link_name] = len(origins)
-        for a, b, r in _link_capsules(
-            link_by_name[link_name], capsule_ext.get(link_name, []), base_dir, src
-        ):
+        for a, b, r in _link_capsules(link_by_name[link_name], capsule_ext.get(link_name, []), ctx):
             frame_idx.append(len(origins))
             ca.append(acc[:3, :3] @ a + acc[:3, 3])
             cb.append(acc[:3, :3] @ b + acc[:3, 3])
             cr.append(r)
+            cl.append(link_name)
 
     add_geometry(base_link)
     for j in path:
@@ -357,19 +378,26 @@ def parse_chain(
         a=np.array(ca, dtype=np.float64).reshape(-1, 3),
         b=np.array(cb, dtype=np.float64).reshape(-1, 3),
         radius=np.array(cr, dtype=np.float64),
+        link=tuple(cl),
     )
+    origins_a, axes_a = np.array(origins), np.array(axes)
+    lower_a, upper_a = np.array(lower), np.array(upper)
     return {
         "name": urdf.robot.name or "robot",
         "joint_names": tuple(names),
         "link_names": tuple(link_names),
-        "origins": np.array(origins),
-        "axes": np.array(axes),
-        "lower": np.array(lower),
-        "upper": np.array(upper),
+        "origins": origins_a,
+        "axes": axes_a,
+        "lower": lower_a,
+        "upper": upper_a,
         "velocity": np.array(velocity),
         "capsules": capsules,
         "link_frames": link_frames,
         "urdf": text,
+        "mesh_paths": dict(ctx.paths),
+        "mesh_covers": tuple(ctx.covers),
+        "all_links": tuple(order),
+        "always_in_contact": always_in_contact(origins_a, axes_a, lower_a, upper_a, capsules),
     }
 
 

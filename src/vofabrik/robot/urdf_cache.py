@@ -9,7 +9,8 @@ instead. A URDF that names mesh files is never cached (the result also depends o
 The folder: ``$VOFABRIK_CACHE_DIR`` if set (``off`` or empty: no cache), else
 ``$XDG_CACHE_HOME/vofabrik/urdf`` or ``~/.cache/vofabrik/urdf``. Files are written atomically; a
 file that cannot be read back (truncated, from another version) is ignored and replaced. Errors
-in a URDF are never cached: a bad file is parsed, and refused, every time.
+in a URDF are never cached: a bad file is parsed, and refused, every time. (The covers of mesh
+shapes are cached apart, by each mesh file's hash: :mod:`vofabrik.robot.mesh_cover`.)
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 #: Bump when the parsed chain's layout changes.
-FORMAT = 1
+FORMAT = 2
 ENV = "VOFABRIK_CACHE_DIR"
 
 
@@ -55,7 +56,10 @@ def _text(source: Path | str) -> str | None:
 
 
 def parse_chain(
-    source: Path | str, base_link: str | None = None, tip_link: str | None = None
+    source: Path | str,
+    base_link: str | None = None,
+    tip_link: str | None = None,
+    package_dirs: Any = None,
 ) -> dict[str, Any]:
     """:func:`vofabrik.robot.urdf.parse_chain`, from the cache when it holds this chain."""
     folder = cache_dir()
@@ -72,7 +76,7 @@ def parse_chain(
             pass
     from vofabrik.robot.urdf import parse_chain as parse
 
-    kwargs = parse(source, base_link=base_link, tip_link=tip_link)
+    kwargs = parse(source, base_link=base_link, tip_link=tip_link, package_dirs=package_dirs)
     if path is not None:
         _store(path, kwargs)
     return kwargs

@@ -14,6 +14,7 @@ from vofabrik.errors import (
     FileFieldError,
     InvalidInputError,
     JointLimitError,
+    SrdfError,
     UnknownNameError,
 )
 from vofabrik.goal import Goal
@@ -34,6 +35,8 @@ TOP_KEYS = {
     "robot",
     "base_link",
     "tip_link",
+    "srdf",
+    "package_dirs",
     "start",
     "obstacles",
     "goals",
@@ -105,6 +108,25 @@ class _Reader:
         return p
 
 
+def _package_dirs(r: _Reader, value: object) -> list[Path]:
+    """``package_dirs:``: a folder or a list of folders, relative to the scene file."""
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, list) or not items:
+        raise r.fail("package_dirs", value, "expected a folder or a list of folders")
+    out = []
+    for i, item in enumerate(items):
+        field = "package_dirs" if isinstance(value, str) else f"package_dirs[{i}]"
+        if not isinstance(item, str) or not item:
+            raise r.fail(field, item, "expected a folder path")
+        d = Path(item)
+        if not d.is_absolute() and r.base_dir is not None:
+            d = r.base_dir / d
+        if not d.is_dir():
+            raise r.fail(field, item, f"no such folder: {d}")
+        out.append(d)
+    return out
+
+
 def _robot(r: _Reader, data: dict) -> tuple[Robot, str]:
     spec = data.get("robot", "float_arm")
     if not isinstance(spec, str) or not spec:
@@ -114,8 +136,9 @@ def _robot(r: _Reader, data: dict) -> tuple[Robot, str]:
         if val is not None and not isinstance(val, str):
             raise r.fail(key, val, "expected a link name")
     if spec in robots.BUILTIN:
-        if base is not None or tip is not None:
-            raise r.fail("robot", spec, "base_link / tip_link apply to URDF robots only")
+        for key in ("base_link", "tip_link", "srdf", "package_dirs"):
+            if data.get(key) is not None:
+                raise r.fail(key, data[key], f"{key} applies to URDF robots only")
         return robots.BUILTIN[spec](), spec
     if not spec.endswith(".urdf"):
         raise r.fail(
@@ -124,11 +147,16 @@ def _robot(r: _Reader, data: dict) -> tuple[Robot, str]:
             f"unknown robot; built-ins: {sorted(robots.BUILTIN)}, or a path ending in .urdf",
         )
     path = r.path("robot", spec)
+    srdf = r.path("srdf", data["srdf"]) if data.get("srdf") is not None else None
+    dirs = _package_dirs(r, data["package_dirs"]) if data.get("package_dirs") is not None else None
     try:
-        return Robot.from_urdf(path, base_link=base, tip_link=tip), spec
+        robot = Robot.from_urdf(path, base_link=base, tip_link=tip, srdf=srdf, package_dirs=dirs)
     except UnknownNameError as exc:
         key = "tip_link" if exc.name == tip else "base_link"
         raise r.fail(key, exc.name, str(exc)) from None
+    except SrdfError as exc:
+        raise r.fail("srdf", data["srdf"], str(exc)) from None
+    return robot, spec
 
 
 def _start(r: _Reader, robot: Robot, value: object) -> np.ndarray:

@@ -217,6 +217,7 @@ def start_clearance(scene: Scene) -> tuple[float, str]:
         c.a,
         c.b,
         c.radius,
+        robot.self_check,
         scene.start,
         s.centers,
         s.radii,
@@ -224,10 +225,10 @@ def start_clearance(scene: Scene) -> tuple[float, str]:
     )
     if kind < 0:
         return float(d), "nothing"
-    link = robot.link_names[int(c.frame[i])]
+    links = robot.capsule_links
     if kind == 0:
-        return float(d), f"link {link!r} and obstacles[{int(scene.spheres.owner[k])}]"
-    return float(d), f"links {link!r} and {robot.link_names[int(c.frame[k])]!r}"
+        return float(d), f"link {links[i]!r} and obstacles[{int(scene.spheres.owner[k])}]"
+    return float(d), f"links {links[i]!r} and {links[k]!r}"
 
 
 def validate_start(scene: Scene) -> None:
