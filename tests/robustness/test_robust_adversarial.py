@@ -19,6 +19,7 @@ import tally
 
 import vofabrik
 from vofabrik import GoalStatus, InvalidInputError, JointLimitError, UrdfError
+from vofabrik.errors import AllowedCollisionWarning
 from vofabrik.scene import Box, Capsule, Mesh, PointCloud, Scene, Sphere
 from vofabrik.scene.scene import start_clearance
 
@@ -247,11 +248,14 @@ def _spec(lengths, radius=0.01, axes=None) -> S.SnakeSpec:
 
 def test_zero_length_link_in_the_middle_makes_its_neighbours_touch():
     # links 1 and 3 meet at the joints of the zero-length link 2 but are not adjacent in the
-    # chain, so their contact counts: a clear start-collision error, not a crash
-    robot = S.snake_robot(_spec([0.15, 0.0, 0.15, 0.15]))
+    # chain: in contact in every pose, so (without an SRDF) the pair is reported and not
+    # checked, and the plan runs instead of refusing every start
+    with pytest.warns(AllowedCollisionWarning, match="'link_1'-'link_3'"):
+        robot = S.snake_robot(_spec([0.15, 0.0, 0.15, 0.15]))
     assert robot.link_lengths[1] == 0.0
-    with pytest.raises(InvalidInputError, match="start.*link_1.*link_3"):
-        vofabrik.plan(Scene(robot, np.zeros(4), [[0.4, 0.1, 0.0]]))
+    assert [(a.link1, a.link2) for a in robot.allowed_collisions] == [("link_1", "link_3")]
+    traj = planned(Scene(robot, np.zeros(4), [[0.4, 0.1, 0.0]], max_steps=30))
+    assert traj.goals[0].status is not GoalStatus.UNREACHABLE
 
 
 def test_zero_length_last_link():
