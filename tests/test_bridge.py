@@ -1,6 +1,7 @@
 """The bridge fallback (vofabrik.bridge): joint-space connection, retiming, statuses, options.
 
-The run it exists for, the wrapped cavity experiment, is in tests/test_experiment.py.
+The run it exists for, VO-FABRIK steps from the wrapped cavity home, is in
+tests/test_experiment.py.
 """
 
 from __future__ import annotations

@@ -100,7 +100,8 @@ def _params(margin: float = 0.01, **kw) -> np.ndarray:
     return DiffIKSettings(**kw).params(margin)
 
 
-def _solve(robot, q, target, spheres=np.zeros((0, 4)), **kw):
+def _solve(robot, q, target, spheres=None, **kw):
+    spheres = np.zeros((0, 4)) if spheres is None else spheres
     c = robot.capsules
     rate = robot.velocity * 0.2
     return kernel.solve_step(

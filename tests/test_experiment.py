@@ -21,14 +21,14 @@ def test_extended_run_reaches_every_goal_with_no_violation():
     assert report.samples > len(traj.positions)  # sub-steps were checked
 
 
-def test_wrapped_run_reaches_every_goal_with_the_bridge_and_no_violation():
+def test_wrapped_run_reaches_every_goal_with_the_default_planner_and_no_violation():
     scene = cavity("wrapped")
-    assert scene.fallback == "bridge"
+    assert scene.fallback is None
     traj = vofabrik.plan(scene)
     assert [g.status.value for g in traj.goals] == ["reached"] * 5
-    # the point in front of the opening by VO-FABRIK steps, the way in by the bridge
-    assert [g.method.value for g in traj.goals[:2]] == ["local", "bridge"]
-    assert any(s.status.value == "bridged" for s in traj.steps)
+    # local steps all the way: no bridge, no home threaded through the opening beforehand
+    assert not any(s.status.value == "bridged" for s in traj.steps)
+    assert any(s.solver == "diffik" for s in traj.steps)
     report = vofabrik.check(scene, traj)
     assert report.ok, report.summary()
     # planned again: the same trajectory, bit for bit
@@ -37,10 +37,21 @@ def test_wrapped_run_reaches_every_goal_with_the_bridge_and_no_violation():
     assert np.array_equal(again.times, traj.times)
 
 
-def test_wrapped_run_without_fallback_stalls_safely_in_front_of_the_opening():
+def test_wrapped_run_with_vo_fabrik_alone_stalls_safely_in_front_of_the_opening():
     scene = cavity("wrapped")
-    traj = vofabrik.plan(scene, fallback="none")
+    traj = vofabrik.plan(scene, fallback="none", solver="vo-fabrik")
     assert traj.goals[0].status.value == "reached"  # in front of the opening (the relaxed seeds)
     assert traj.goals[1].status.value == "blocked"  # the curl by the base: see docs/fallback.md
     report = vofabrik.check(scene, traj)
     assert not [v for v in report.violations if v.kind.value != "goal"], report.summary()
+
+
+def test_the_bridge_still_takes_vo_fabrik_steps_through_the_opening():
+    scene = cavity("wrapped")
+    traj = vofabrik.plan(scene, fallback="bridge", solver="vo-fabrik")
+    assert [g.status.value for g in traj.goals] == ["reached"] * 5
+    # the point in front of the opening by VO-FABRIK steps, the way in by the bridge
+    assert [g.method.value for g in traj.goals[:2]] == ["local", "bridge"]
+    assert any(s.status.value == "bridged" for s in traj.steps)
+    report = vofabrik.check(scene, traj)
+    assert report.ok, report.summary()

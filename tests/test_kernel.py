@@ -28,7 +28,7 @@ from dataclasses import replace
 import vofabrik
 from vofabrik import kernel
 sc = vofabrik.load_scene("cavity-wrapped")
-tr = vofabrik.plan(replace(sc, goals=sc.goals[:1], max_steps=20))
+tr = vofabrik.plan(replace(sc, goals=sc.goals[:1], max_steps=20), solver="vo-fabrik")
 print(kernel.UNCOUNTED, hashlib.sha256(tr.positions.tobytes()).hexdigest())
 """
 
@@ -44,8 +44,9 @@ sc = vofabrik.load_scene("cavity-wrapped")
 runs = (replace(sc, goals=sc.goals[:1], max_steps=20), vofabrik.load_scene("cavity-extended"))
 def plan_all():
     for scene in runs:
-        tr = vofabrik.plan(scene)
-        del tr
+        for solver in ("vo-fabrik", "auto"):
+            tr = vofabrik.plan(scene, solver=solver)
+            del tr
     gc.collect()
 plan_all()
 s0 = rtsys.get_allocation_stats()
@@ -57,7 +58,7 @@ print(s1.alloc - s0.alloc, (s1.alloc - s0.alloc) - (s1.free - s0.free))
 
 def _short_run() -> vofabrik.Trajectory:
     sc = vofabrik.load_scene("cavity-wrapped")
-    return vofabrik.plan(replace(sc, goals=sc.goals[:1], max_steps=20))
+    return vofabrik.plan(replace(sc, goals=sc.goals[:1], max_steps=20), solver="vo-fabrik")
 
 
 def _kernels() -> list[tuple[str, CPUDispatcher]]:

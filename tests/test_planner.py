@@ -111,7 +111,7 @@ def test_repeated_held_steps_are_not_recomputed_and_change_nothing(monkeypatch):
     last step held, towards the same goal, it holds again. The planner returns that without
     recomputing it; the trajectory is the same as when every step is computed."""
     scene = dataclasses.replace(vofabrik.load_scene("cavity-wrapped"), fallback=None)
-    fast = vofabrik.plan(scene, fallback=False)
+    fast = vofabrik.plan(scene, fallback=False, solver="vo-fabrik")
     HELD = vofabrik.StepStatus.HELD
     again = [
         b.iterations == 0
@@ -120,7 +120,7 @@ def test_repeated_held_steps_are_not_recomputed_and_change_nothing(monkeypatch):
     ]
     assert len(again) >= 10 and all(again)
     monkeypatch.setattr(planner._Run, "step", planner._Run._step)
-    slow = vofabrik.plan(scene, fallback=False)
+    slow = vofabrik.plan(scene, fallback=False, solver="vo-fabrik")
     assert np.array_equal(fast.positions, slow.positions)
     assert [s.status for s in fast.steps] == [s.status for s in slow.steps]
     assert [(s.clearance, s.substeps) for s in fast.steps] == [
@@ -177,10 +177,10 @@ def test_the_compiled_usual_step_changes_nothing(make, warm_steps, handed, later
 
     monkeypatch.setattr(planner.fast_step, "first_velocity_step", counted)
     monkeypatch.setattr(planner._Run, "ik", counted_ik)
-    with_fast = vofabrik.plan(scene, fallback=False)
+    with_fast = vofabrik.plan(scene, fallback=False, solver="vo-fabrik")
     monkeypatch.setattr(planner, "FAST", False)
     n_calls, n_taken, ik_with = len(taken), sum(taken), ik_calls[0]
-    without = vofabrik.plan(scene, fallback=False)
+    without = vofabrik.plan(scene, fallback=False, solver="vo-fabrik")
     # each IK try the compiled call made (in a step it took or handed over) is one IK solve
     # fewer in the Python code
     assert ik_calls[0] - ik_with == ik_with + sum(solved)

@@ -69,7 +69,9 @@ def _wrapped_solves(monkeypatch, steps: int) -> list[tuple[tuple, tuple]]:
     monkeypatch.setattr(planner, "FAST", False)  # every solve through the Python path
     monkeypatch.setattr(vo, "vo_solve", recorded)
     scene = vofabrik.load_scene("cavity-wrapped")
-    vofabrik.plan(dataclasses.replace(scene, fallback=None, max_steps=steps), fallback=False)
+    vofabrik.plan(
+        dataclasses.replace(scene, fallback=None, max_steps=steps), fallback=False, solver="vo-fabrik"
+    )
     return calls
 
 

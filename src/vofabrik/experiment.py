@@ -31,7 +31,7 @@ class ExperimentRun:
     """True when the FCL check found no limit, speed or clearance violation."""
     check_summary: str
     alone: RunFigures | None = None
-    """With the scene's fallback turned off (VO-FABRIK steps alone), when it has one."""
+    """With VO-FABRIK's steps alone (``solver="vo-fabrik"``, no fallback): the paper's method."""
 
 
 def run(
@@ -61,11 +61,9 @@ def run(
             # the safety verdict: limits, speeds, clearances (goals are reported on their own)
             ok = not [v for v in report.violations if v.kind.value != "goal"]
             summary = report.summary()
-        alone = None
-        if scene.fallback is not None:
-            if progress:
-                progress(f"planning from the {home} home without the {scene.fallback} fallback ...")
-            alone = figures(plan(scene, fallback="none"))
+        if progress:
+            progress(f"planning from the {home} home with VO-FABRIK steps alone ...")
+        alone = figures(plan(scene, fallback="none", solver="vo-fabrik"))
         runs.append(ExperimentRun(home, traj, figures(traj), ok, summary, alone))
     return runs
 
@@ -88,13 +86,13 @@ def table(runs: list[ExperimentRun]) -> str:
             ],
             ["joint disp. per step [rad], mean absolute", "", "", f"{f.disp_abs_mean:.4f}"],
             [
-                "time per VO-FABRIK step [s], mean ± std",
+                "time per planning step [s], mean ± std",
                 PAPER[home]["time"],
                 PAPER_BIOIK[home]["time"],
                 f"{f.time_mean:.5f} ± {f.time_std:.5f}",
             ],
             [
-                "time per VO-FABRIK step [s], median (p95)",
+                "time per planning step [s], median (p95)",
                 "",
                 "",
                 f"{f.time_median:.5f} ({f.time_p95:.5f})",
@@ -108,7 +106,7 @@ def table(runs: list[ExperimentRun]) -> str:
             *(
                 [
                     [
-                        "success with VO-FABRIK steps alone (no fallback)",
+                        "success with VO-FABRIK steps alone (solver vo-fabrik)",
                         "",
                         "",
                         f"{'yes' if r.alone.success else 'no'} "
@@ -119,6 +117,24 @@ def table(runs: list[ExperimentRun]) -> str:
                 else []
             ),
             ["steps (held still)", "", "", f"{f.steps} ({f.held})"],
+            [
+                "steps by solver",
+                "",
+                "",
+                ", ".join(f"{k} {v}" for k, v in f.by_solver) or "-",
+            ],
+            *(
+                [
+                    [
+                        "stall search: steps, compute time [s]",
+                        "",
+                        "",
+                        f"{f.searched}, {f.search_time:.2f}",
+                    ]
+                ]
+                if f.searched
+                else []
+            ),
             *(
                 [
                     [

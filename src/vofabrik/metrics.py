@@ -17,13 +17,19 @@ class RunFigures:
         steps: Planning steps.
         disp_mean, disp_std: Signed joint displacement per step over all joints and steps [rad].
         disp_abs_mean: Mean absolute joint displacement per step [rad].
-        time_mean, time_std, time_median, time_p95: Compute time per VO-FABRIK step [s] (the
-            steps of the bridge fallback, which computes them all at once, are left out).
+        time_mean, time_std, time_median, time_p95: Compute time per planning step [s] (the
+            steps of the bridge fallback and of the stall search, which compute them all at
+            once, are left out; see ``bridge_time`` and ``search_time``).
         goals_reached, goals: Goals reached, and in all.
         min_clearance: Smallest clearance over every step's checked motion [m].
         held: Steps in which the arm held still.
         bridged: Steps of the bridge fallback (see :mod:`vofabrik.bridge`).
         bridge_time: Compute time of the bridge fallback, in all [s].
+        searched: Steps of the stall search's paths (see :mod:`vofabrik.diffik.search`).
+        search_time: Compute time of the stall searches, in all [s].
+        by_solver: Planning steps by the solver that made them (``diffik``, ``vo-fabrik``).
+        wall_per_step: Every step's compute time, searches and bridges included, over the
+            steps [s].
     """
 
     steps: int
@@ -40,6 +46,10 @@ class RunFigures:
     held: int
     bridged: int = 0
     bridge_time: float = 0.0
+    searched: int = 0
+    search_time: float = 0.0
+    by_solver: tuple[tuple[str, int], ...] = ()
+    wall_per_step: float = float("nan")
 
     @property
     def success(self) -> bool:
@@ -50,9 +60,14 @@ def figures(trajectory: Trajectory) -> RunFigures:
     """Compute :class:`RunFigures` for a trajectory."""
     dq = np.diff(trajectory.positions, axis=0)
     bridged = [s for s in trajectory.steps if s.status is StepStatus.BRIDGED]
-    times = np.array(
-        [s.compute_time for s in trajectory.steps if s.status is not StepStatus.BRIDGED]
-    )
+    searched = [s for s in trajectory.steps if s.status is StepStatus.SEARCHED]
+    whole = (StepStatus.BRIDGED, StepStatus.SEARCHED)
+    times = np.array([s.compute_time for s in trajectory.steps if s.status not in whole])
+    solvers: dict[str, int] = {}
+    for s in trajectory.steps:
+        if s.solver is not None:
+            solvers[s.solver] = solvers.get(s.solver, 0) + 1
+    total = sum(s.compute_time for s in trajectory.steps)
     clear = [s.clearance for s in trajectory.steps]
 
     def stat(fn, arr):
@@ -73,4 +88,8 @@ def figures(trajectory: Trajectory) -> RunFigures:
         held=sum(s.status is StepStatus.HELD for s in trajectory.steps),
         bridged=len(bridged),
         bridge_time=float(sum(s.compute_time for s in bridged)),
+        searched=len(searched),
+        search_time=float(sum(s.compute_time for s in searched)),
+        by_solver=tuple(sorted(solvers.items())),
+        wall_per_step=total / len(trajectory.steps) if trajectory.steps else float("nan"),
     )

@@ -1558,14 +1558,14 @@ def plan(
                     searched = True
                     t0 = time.perf_counter()
                     step_len = scene.max_speed * scene.time_step
-                    found = Search(stepper.diff, run.tip, step_len, scene.tolerance, search_cfg)
-                    res = found.run(q, goal, t)
+                    searcher = Search(stepper.diff, run.tip, step_len, scene.tolerance, search_cfg)
+                    sres = searcher.run(q, goal, t)
                     elapsed = time.perf_counter() - t0
                     searches.append(
-                        {"goal": gi, "time": t, "found": res.found, "steps_solved": res.solved,
-                         "nodes": res.nodes, "path": len(res.path), "seconds": elapsed}
+                        {"goal": gi, "time": t, "found": sres.found, "steps_solved": sres.solved,
+                         "nodes": sres.nodes, "path": len(sres.path), "seconds": elapsed}
                     )  # fmt: skip
-                    for k, sstep in enumerate(res.path):
+                    for k, sstep in enumerate(sres.path):
                         t = t + scene.time_step
                         dq = float(np.max(np.abs(sstep.q - q)))
                         rec = StepRecord(
@@ -1575,7 +1575,7 @@ def plan(
                         )  # fmt: skip
                         q = _push(sstep.q, rec)
                         n_steps += 1
-                    if res.found:
+                    if sres.found:
                         method, best, since = GoalMethod.SEARCH, np.inf, 0
                     continue
                 elif since >= STALL_STEPS:

@@ -241,7 +241,8 @@ def _feasible(
     x: np.ndarray, lo: np.ndarray, hi: np.ndarray, g: np.ndarray, h: np.ndarray, m: int
 ) -> np.ndarray:
     """``x`` clamped to the box, then shortened towards 0 (which satisfies every row, ``h ≥ 0``)
-    until no row is violated by more than :data:`SLACK`: a no-op for a solution, a safe answer for a capped run."""
+    until no row is violated by more than :data:`SLACK`: a no-op for a solution, a safe answer
+    for a capped run."""
     for j in range(x.shape[0]):
         x[j] = min(hi[j], max(lo[j], x[j]))
     scale = 1.0

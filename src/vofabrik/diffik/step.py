@@ -168,8 +168,10 @@ def _kin(origins, axes, cap_frame, cap_a, cap_b, q, fr, pts, ax, wa, wb) -> None
     for j in range(n):
         for r in range(3):
             pts[j, r] = fr[j + 1, r, 3]
-            ax[j, r] = fr[j + 1, r, 0] * axes[j, 0] + fr[j + 1, r, 1] * axes[j, 1] + (
-                fr[j + 1, r, 2] * axes[j, 2]
+            ax[j, r] = (
+                fr[j + 1, r, 0] * axes[j, 0]
+                + fr[j + 1, r, 1] * axes[j, 1]
+                + (fr[j + 1, r, 2] * axes[j, 2])
             )
     for r in range(3):
         pts[n, r] = fr[n + 1, r, 3]

@@ -58,11 +58,9 @@ class DiffStep:
 
 
 def self_pairs(robot: Robot) -> np.ndarray:
-    """Capsule pairs checked for self-collision, ``(p, 2)``: frames at least two apart."""
-    f = np.asarray(robot.capsules.frame)
-    i, k = np.triu_indices(len(f), 1)
-    keep = np.abs(f[i] - f[k]) >= 2
-    return np.ascontiguousarray(np.stack([i[keep], k[keep]], axis=1).astype(np.int64))
+    """Capsule pairs checked for self-collision, ``(p, 2)`` (:attr:`Robot.self_pairs`: frames
+    at least two apart, less the pairs an SRDF or the contact sample allows)."""
+    return np.ascontiguousarray(robot.self_pairs, dtype=np.int64)
 
 
 def rest_angles(robot: Robot) -> np.ndarray:

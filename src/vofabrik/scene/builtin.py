@@ -79,8 +79,9 @@ def cavity_obstacles() -> tuple[Box, ...]:
 def cavity(home: str = "extended") -> Scene:
     """The paper's experiment from the ``extended`` or the ``wrapped`` home (time step 0.2 s).
 
-    From ``wrapped`` the scene turns on the bridge fallback (:mod:`vofabrik.bridge`): VO-FABRIK's
-    steps alone stall in front of the opening (``plan(scene, fallback="none")`` shows it).
+    The default planner reaches every goal from both homes. VO-FABRIK's steps alone
+    (``plan(scene, solver="vo-fabrik")``) stall in front of the opening from ``wrapped``; the
+    bridge fallback (``fallback="bridge"``, :mod:`vofabrik.bridge`) gets them through.
     """
     arm = float_arm()
     return Scene(
@@ -94,5 +95,4 @@ def cavity(home: str = "extended") -> Scene:
         margin=0.01,
         name=f"cavity-{home}",
         robot_ref="float_arm",
-        fallback="bridge" if home == "wrapped" else None,
     )
