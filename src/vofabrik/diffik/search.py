@@ -33,7 +33,7 @@ class SearchSettings:
         seed: Seed of the sample generator.
     """
 
-    steps: int = 600
+    steps: int = 400
     extend: int = 6
     greedy: int = 30
     grow: float = 0.3
@@ -150,6 +150,21 @@ class Search:
                 break
         return added
 
+    def _relax(self, tree: _Tree, node: int, count: int, t: float) -> list[int]:
+        """Up to ``count`` relaxing steps from ``node``, the tip held (the nodes added)."""
+        added = []
+        hold = tree.tips[node]
+        for _ in range(count):
+            if self.solved >= self.settings.steps:
+                break
+            self.solved += 1
+            found = self.stepper.step(tree.q[node], hold, t, relax=True)
+            if found is None:
+                break
+            node = tree.add(node, found, self.tip_of(found.q))
+            added.append(node)
+        return added
+
     def run(self, q: np.ndarray, goal: np.ndarray, t: float) -> SearchResult:
         s = self.settings
         rng = np.random.default_rng(s.seed)
@@ -162,6 +177,7 @@ class Search:
             grown = self._run(tree, tree.nearest(sample), sample, s.extend, t, goal=False)
             if not grown:
                 continue
+            grown += self._relax(tree, grown[-1], s.extend, t)
             reach = self._run(tree, grown[-1], goal, s.greedy, t, goal=True)
             if reach and np.linalg.norm(goal - tree.tips[reach[-1]]) <= self.tolerance:
                 return SearchResult(tree.path(reach[-1]), self.solved, len(tree.q))

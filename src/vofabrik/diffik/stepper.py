@@ -8,7 +8,7 @@ the motion shortened to a half and a quarter. It never returns an unchecked conf
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -19,6 +19,9 @@ from vofabrik.robot import Robot
 
 #: Shares of the solved motion tried when every solve's motion fails its check.
 SHORTER = (0.5, 0.25)
+#: The rest pull of a relaxing step (:meth:`DiffStepper.step`'s ``relax``): a share of the way
+#: to the rest angles per linearisation, while the tip holds its place.
+RELAX_POSTURE = 0.3
 
 
 class StepRun(Protocol):
@@ -80,19 +83,30 @@ class DiffStepper:
         self.rest = rest_angles(run.robot)
         s = self.settings
         self._params = [s.params(margin)] + [s.params(margin, e) for e in s.retries]
+        relaxed = replace(s, posture=RELAX_POSTURE)
+        self._relax = [relaxed.params(margin)] + [relaxed.params(margin, e) for e in s.retries]
+        for p in self._relax:  # every linearisation runs: the tip is at its target already
+            p[kernel.TOL] = -1.0
+            p[kernel.GAIN_MIN] = -np.inf
 
-    def solve(self, q: np.ndarray, target: np.ndarray, obs_c, obs_r, k: int = 0):
+    def solve(self, q: np.ndarray, target: np.ndarray, obs_c, obs_r, k: int = 0, relax=False):
         """The kernel's ``(q, iterations, residual, changes)`` for try ``k`` (unchecked)."""
         r, c = self.run.robot, self.run.robot.capsules
+        params = (self._relax if relax else self._params)[k]
         return kernel.solve_step(
             r.origins, r.axes, r.lower, r.upper, self.run.rate, self.rest,
             c.frame, c.a, c.b, c.radius, self.pairs, obs_c, obs_r,
             np.ascontiguousarray(q, dtype=np.float64),
-            np.ascontiguousarray(target, dtype=np.float64), self._params[k],
+            np.ascontiguousarray(target, dtype=np.float64), params,
         )  # fmt: skip
 
-    def step(self, q: np.ndarray, target: np.ndarray, t: float) -> DiffStep | None:
-        """A checked step from ``q`` at time ``t`` towards tip ``target``, or None."""
+    def step(
+        self, q: np.ndarray, target: np.ndarray, t: float, relax: bool = False
+    ) -> DiffStep | None:
+        """A checked step from ``q`` at time ``t`` towards tip ``target``, or None.
+
+        ``relax``: pull the joints harder towards their rest angles (:data:`RELAX_POSTURE`) and
+        run every linearisation (a step that unwinds the arm behind a tip held in place)."""
         run = self.run
         near = run.step_near(q, t)
         obs_c, obs_r = run.obstacles(near, t)
@@ -100,7 +114,7 @@ class DiffStepper:
         q_new = q
         resid = 0.0
         for k in range(len(self._params)):
-            q_new, it, resid, _ = self.solve(q, target, obs_c, obs_r, k)
+            q_new, it, resid, _ = self.solve(q, target, obs_c, obs_r, k, relax)
             iters += int(it)
             if np.array_equal(q_new, q):
                 return None
