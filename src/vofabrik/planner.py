@@ -118,6 +118,8 @@ RELIEF_PROGRESS = 0.9
 SOLVERS = ("auto", "diffik", "vo-fabrik")
 #: A differential-IK step that makes this share of the tip step it asked for is taken as it is.
 ACCEPT = 0.5
+#: Whether a differential-IK step aims where the tip's truncated VO points (else straight).
+TIP_VO = True
 #: Steps without 1 mm of progress after which the stall search runs (once per goal).
 SEARCH_AFTER = 8
 
@@ -944,6 +946,12 @@ class _Stepper:
         dist = _norm(goal - tip)
         want = min(run.scene.max_speed * run.ts, dist)
         target = tip + (goal - tip) * (want / dist) if dist > 0 else tip
+        if TIP_VO and dist > 0:
+            # the tip's truncated VO: the first candidate velocity that keeps the berth, which
+            # steers the tip round a sphere on its line instead of into its front
+            head = run.velocities(tip, goal, t, run.step_near(q, t), first=True)
+            if len(head):
+                target = tip + head[0] * run.ts
         found = self.diff.step(q, target, t)
         best = None
         if found is not None:

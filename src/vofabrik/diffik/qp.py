@@ -240,9 +240,10 @@ SLACK = 1e-7
 def _feasible(
     x: np.ndarray, lo: np.ndarray, hi: np.ndarray, g: np.ndarray, h: np.ndarray, m: int
 ) -> np.ndarray:
-    """``x`` clamped to the box, then shortened towards 0 (which satisfies every row, ``h ≥ 0``)
-    until no row is violated by more than :data:`SLACK`: a no-op for a solution, a safe answer
-    for a capped run."""
+    """``x`` clamped to the box, then shortened towards 0 until no row with ``h ≥ 0`` (which 0
+    satisfies) is violated by more than :data:`SLACK`: a no-op for a solution, a safe answer for
+    a run cut off or without a solution (a row with ``h < 0`` asks for a motion that 0 does not
+    make, so shortening cannot serve it)."""
     for j in range(x.shape[0]):
         x[j] = min(hi[j], max(lo[j], x[j]))
     scale = 1.0
@@ -250,8 +251,8 @@ def _feasible(
         acc = 0.0
         for a in range(x.shape[0]):
             acc += g[i, a] * x[a]
-        if acc > h[i] + SLACK:
-            scale = min(scale, (max(h[i], 0.0) + SLACK) / acc)
+        if h[i] >= 0.0 and acc > h[i] + SLACK:
+            scale = min(scale, (h[i] + SLACK) / acc)
     if scale < 1.0:
         for j in range(x.shape[0]):
             x[j] *= scale

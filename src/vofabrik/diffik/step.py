@@ -8,7 +8,8 @@ joint change ``Δq`` (:mod:`vofabrik.diffik.qp`):
 * the joint limits and the joint speed over the step, and a per-iteration cap on ``|Δq|``;
 * for every pair closer than ``detect`` (a link capsule and an obstacle sphere, or two
   non-adjacent link capsules) the linearised distance may shrink by at most ``gain`` times its
-  excess over ``dmin`` in one iteration (a velocity damper): ``−nᵀ J Δq ≤ gain (d − dmin)``.
+  excess over ``dmin`` in one iteration (a velocity damper): ``−nᵀ J Δq ≤ gain (d − dmin)``; a
+  pair already closer than ``dmin`` must open by that share of its shortfall.
 
 The configuration returned is inside the joint limits and the step's speed range exactly; its
 clearance is the caller's to check (the planner's exact motion check).
@@ -125,7 +126,7 @@ def _rows(
                     g[m, j] = -(ax[j, 0] * c0 + ax[j, 1] * c1 + ax[j, 2] * c2)
                 else:
                     g[m, j] = 0.0
-            h[m] = gain * max(d - dmin, 0.0)
+            h[m] = gain * (d - dmin)
             m += 1
     for p in range(pairs.shape[0]):
         i, k2 = pairs[p, 0], pairs[p, 1]
@@ -156,7 +157,7 @@ def _rows(
                 g[m, j] = -(ax[j, 0] * c0 + ax[j, 1] * c1 + ax[j, 2] * c2)
             else:
                 g[m, j] = 0.0
-        h[m] = gain * max(d - dmin, 0.0)
+        h[m] = gain * (d - dmin)
         m += 1
     return m
 
