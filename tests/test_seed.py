@@ -252,9 +252,9 @@ def test_warm_start_cuts_the_retractions_iterations(monkeypatch):
     every step still inside the rate bound and the goal reached (work counts, not time)."""
     scene = vofabrik.load_scene("cavity-extended")
     one = dataclasses.replace(scene, goals=scene.goals[:1], name="retraction")
-    warm = vofabrik.plan(one)
+    warm = vofabrik.plan(one, solver="vo-fabrik")
     monkeypatch.setattr(planner, "WARM_RATIO", 0.0)
-    cold = vofabrik.plan(one)
+    cold = vofabrik.plan(one, solver="vo-fabrik")
     for traj in (warm, cold):
         assert traj.goals[0].status is vofabrik.GoalStatus.REACHED
         step = np.abs(np.diff(traj.positions, axis=0))

@@ -284,9 +284,10 @@ def test_ignoring_the_updates_would_collide(sensed_run):
 
 
 def test_the_fallback_gets_round_a_sensed_ball_that_stalls_the_local_planner():
-    """The same ball landing 0.3 of the way along the path, 4 cm to the other side: the local
-    steps stall in front of it; the global fallback's tip path, planned through the spheres of
-    the frame in effect (the sensed ones), takes the tip round, checked against every frame."""
+    """The same ball landing 0.3 of the way along the path, 4 cm to the other side: VO-FABRIK's
+    local steps stall in front of it; the global fallback's tip path, planned through the
+    spheres of the frame in effect (the sensed ones), takes the tip round, checked against every
+    frame. The default solver gets round it with local steps."""
     tip, goal = np.array([2.85, 0.0, 0.0]), np.array([2.4, 0.6, 0.0])
     spot = tip + 0.3 * (goal - tip) + 0.04 * np.array([0.8, 0.6, 0.0])
 
@@ -294,10 +295,14 @@ def test_the_fallback_gets_round_a_sensed_ball_that_stalls_the_local_planner():
         return BLOB + spot + [0.0, 0.0, max(0.0, 0.3 - 0.5 * t)]
 
     scene = free_scene()
-    local = vofabrik.plan(scene, sensor=Sensor.from_callable(ball, 10.0, voxel=0.02))
+    alone = Sensor.from_callable(ball, 10.0, voxel=0.02)
+    local = vofabrik.plan(scene, sensor=alone, solver="vo-fabrik")
     assert local.goals[0].status is GoalStatus.BLOCKED
+    default = vofabrik.plan(scene, sensor=Sensor.from_callable(ball, 10.0, voxel=0.02))
+    assert default.goals[0].status is GoalStatus.REACHED
+    assert vofabrik.check(scene, default, sensor=alone).ok
     sensor = Sensor.from_callable(ball, 10.0, voxel=0.02)
-    traj = vofabrik.plan(scene, sensor=sensor, fallback=True)
+    traj = vofabrik.plan(scene, sensor=sensor, fallback=True, solver="vo-fabrik")
     g = traj.goals[0]
     assert g.status is GoalStatus.REACHED and g.method is GoalMethod.FALLBACK
     assert [p["status"] for p in traj.meta["fallback"]["tip_paths"]] == ["found"]
