@@ -50,6 +50,12 @@ class Mink(Peer):
     name = "mink"
     library = "mink"
     uses = "joint limits, per-iteration velocity cap, collision limit (obstacles and self)"
+    #: Largest joint change per iteration [rad], the clearance asked beyond the margin [m], the
+    #: collision limit's gain and detection distance [m] (a subclass may set others).
+    iteration_cap = ITERATION_CAP
+    extra_clearance = EXTRA_CLEARANCE
+    gain = GAIN
+    detection = DETECTION
 
     @classmethod
     def available(cls) -> str | None:
@@ -74,7 +80,7 @@ class Mink(Peer):
             problem.tip_link, "body", position_cost=1.0, orientation_cost=0.0, lm_damping=1e-3
         )
         vmax = float(np.max(problem.velocity[np.isfinite(problem.velocity)], initial=1.0))
-        self.dt = ITERATION_CAP / vmax
+        self.dt = self.iteration_cap / vmax
         self.iterations = max(1, round(problem.time_step / self.dt))
         links = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0]
         world = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
@@ -82,9 +88,9 @@ class Mink(Peer):
         collision = mink.CollisionAvoidanceLimit(
             model,
             pairs,
-            gain=GAIN * self.dt,
-            minimum_distance_from_collisions=problem.margin + EXTRA_CLEARANCE,
-            collision_detection_distance=DETECTION,
+            gain=self.gain * self.dt,
+            minimum_distance_from_collisions=problem.margin + self.extra_clearance,
+            collision_detection_distance=self.detection,
         )
         speeds = {
             n: float(v) * (1 - 1e-6)

@@ -86,6 +86,11 @@ class Placo(Peer):
     )
     #: Create the environment when missing (the benchmark command does; the CI smoke does not).
     create = False
+    #: Largest joint change per iteration [rad], the clearance asked beyond the margin [m] and
+    #: the distance below which a pair is constrained [m] (a subclass may set others).
+    iteration_cap = ITERATION_CAP
+    extra_clearance = EXTRA_CLEARANCE
+    trigger = TRIGGER
 
     @classmethod
     def available(cls) -> str | None:
@@ -111,9 +116,9 @@ class Placo(Peer):
             "problem": json.loads(problem.to_json()),
             "steps": len(problem.path) if steps is None else steps,
             "settings": {
-                "iteration_cap": ITERATION_CAP,
-                "extra_clearance": EXTRA_CLEARANCE,
-                "trigger": TRIGGER,
+                "iteration_cap": self.iteration_cap,
+                "extra_clearance": self.extra_clearance,
+                "trigger": self.trigger,
                 "tol": TIP_TOLERANCE,
             },
         }
