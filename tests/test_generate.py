@@ -11,6 +11,7 @@ from vofabrik.errors import InvalidInputError
 from vofabrik.scene import load_scene
 from vofabrik.scene.generate import (
     COIL_SELF_CLEARANCE,
+    COIL_SPAN,
     GOAL_ROOM,
     LIMIT_GAP,
     Snake,
@@ -67,6 +68,7 @@ def test_start_clear(made) -> None:
         p = robot.forward_kinematics(scene.start)
         wall = scene.meta["generator"]["layout"].wall_x
         assert p[:, 0].max() == p[-1, 0] < wall - 0.08  # the tip leads, in front of the wall
+        assert p[:, 0].min() >= 0.0 and np.abs(p[:, 1:]).max() <= COIL_SPAN  # compact
     else:
         assert np.all(scene.start == 0.0)
 

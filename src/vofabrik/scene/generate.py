@@ -48,6 +48,9 @@ WALL_SPACING = 0.105
 GOAL_ROOM = 0.02
 #: Smallest distance between non-adjacent links of a coiled start [m].
 COIL_SELF_CLEARANCE = 0.03
+#: A coiled start lies within this distance of the x axis in y and in z [m] (a compact coil,
+#: in front of the wall's 0.6 m half width).
+COIL_SPAN = 0.5
 #: How close a coiled start's joints come to their limits [rad].
 LIMIT_GAP = 0.08
 #: Snakes drawn at most for one coil scene when the arm is not given.
@@ -291,9 +294,10 @@ def _coil_start(
     """A compact coil with its tip foremost, pointing along +x, at ``x`` within ``tip_x``.
 
     Most joints sit :data:`LIMIT_GAP` from a limit, most of them turning the same way (a coil);
-    the last four aim the tip. Accepted when: no joint behind the base plane, the tip ahead of
-    every joint by 3 cm, the last link within 14° of +x, the tip within ``off_centre`` of the
-    axis, and non-adjacent links :data:`COIL_SELF_CLEARANCE` apart. Candidates are drawn in
+    the last four aim the tip. Accepted when: no joint behind the base plane, none farther than
+    :data:`COIL_SPAN` from the axis in y or z, the tip ahead of every joint by 3 cm, the last
+    link within 14° of +x, the tip within ``off_centre`` of the axis, and non-adjacent links
+    :data:`COIL_SELF_CLEARANCE` apart. Candidates are drawn in
     batches of 256 and the first that passes, in drawing order, is taken.
     """
     n = robot.n_joints
@@ -320,6 +324,7 @@ def _coil_start(
             & (p[:, :-1, 0].max(axis=1) <= p[:, -1, 0] - 0.03)
             & (d[:, 0] >= math.cos(math.radians(14.0)) * np.linalg.norm(d, axis=1))
             & (np.abs(p[:, -1, 1:]).max(axis=1) <= off_centre)
+            & (np.abs(p[:, :, 1:]).max(axis=(1, 2)) <= COIL_SPAN)
         )
         for q in qs[ok]:
             q = np.round(q, 10)
@@ -473,8 +478,9 @@ def cavity_scene(
         extras: Extra spheres in the cavity, or a range ``(low, high)`` of counts.
         extra_radius: Their radius [m], or a range.
         margin: The scene's clearance margin [m].
-        tries: Coils drawn at most before giving up on a snake (a drawn snake is then
-            replaced by another, up to :data:`DRAWN_SNAKES` of them).
+        tries: Coils drawn at most before giving up on a drawn snake, which is then replaced
+            by another, up to :data:`DRAWN_SNAKES` of them; a given snake gets the same total,
+            ``tries ×`` :data:`DRAWN_SNAKES`.
 
     Returns:
         The scene; ``scene.meta["generator"]`` records the arguments and the layout, and
@@ -507,9 +513,10 @@ def cavity_scene(
     if k is Kind.COIL:
         gap = rng.uniform(0.23, 0.26)
         window = (walls[0] - gap, walls[1] - gap)
+        budget = tries if snake is None else tries * DRAWN_SNAKES
         for _ in range(DRAWN_SNAKES):
             try:
-                q = _coil_start(robot, rng, window, off, tries)
+                q = _coil_start(robot, rng, window, off, budget)
                 break
             except InvalidInputError:
                 if snake is not None:
