@@ -86,6 +86,8 @@ class Row:
     why_not: str = ""
     goals: int = 0
     reached: int = 0
+    in_a_row: int = 0
+    goal_hits: list[bool] = field(default_factory=list)
     claimed: int = -1
     passed: bool = False
     violations: int = 0
@@ -154,6 +156,8 @@ def judge(row: Row, scene: Scene, traj: Trajectory) -> None:
     row.check_samples, row.check_queries = report.samples, report.distance_queries
     row.goals = len(report.goals_reached)
     row.reached = int(sum(report.goals_reached))
+    row.goal_hits = [bool(g) for g in report.goals_reached]
+    row.in_a_row = next((i for i, g in enumerate(row.goal_hits) if not g), len(row.goal_hits))
     row.passed = report.ok
     bad = [v for v in report.violations if v.kind is not ViolationKind.GOAL]
     row.violations = len(bad)
@@ -285,7 +289,11 @@ def _rows(rows: list[Row], solver: str) -> list[Row]:
 
 
 def overview(rows: list[Row], scenes: list[str], solvers: list[str]) -> str:
-    head = "| scene | goals | " + " | ".join(f"{s}: reached / check" for s in solvers) + " |"
+    head = (
+        "| scene | goals | "
+        + " | ".join(f"{s}: reached (in a row) / check" for s in solvers)
+        + " |"
+    )
     lines = [head, "|---|---|" + "---|" * len(solvers)]
     by = {(r.scene, r.solver): r for r in rows}
     for name in scenes:
@@ -297,7 +305,7 @@ def overview(rows: list[Row], scenes: list[str], solvers: list[str]) -> str:
                 cells.append("not run")
                 continue
             goals = r.goals
-            cells.append(f"{r.reached} / {'pass' if r.passed else 'fail'}")
+            cells.append(f"{r.reached} ({r.in_a_row}) / {'pass' if r.passed else 'fail'}")
         lines.append(f"| {name} | {goals} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -305,7 +313,7 @@ def overview(rows: list[Row], scenes: list[str], solvers: list[str]) -> str:
 def detail(rows: list[Row], scenes: list[str], solvers: list[str]) -> str:
     mink = {r.scene: r for r in _rows(rows, "mink")}
     head = (
-        "| scene | solver | goals reached | check | violations (not goals) | steps "
+        "| scene | solver | goals reached (in a row) | check | violations (not goals) | steps "
         "| whole plan [s] | ms / step | median step [ms] | p95 [ms] | max [ms] "
         "| global search [s] | ms / step ÷ mink median |"
     )
@@ -325,7 +333,8 @@ def detail(rows: list[Row], scenes: list[str], solvers: list[str]) -> str:
             )
             glob = f"{_g(r.global_s)} ({r.global_searches})" if r.global_searches else "—"
             lines.append(
-                f"| {name} | {s} | {r.reached}/{r.goals} | {'pass' if r.passed else 'fail'} "
+                f"| {name} | {s} | {r.reached}/{r.goals} ({r.in_a_row}) "
+                f"| {'pass' if r.passed else 'fail'} "
                 f"| {viol} | {r.steps} | {_g(r.wall_s)} | {_g(r.ms_per_step)} "
                 f"| {_g(r.median_ms)} | {_g(r.p95_ms)} | {_g(r.max_ms)} | {glob} | {_g(ratio)} |"
             )
@@ -339,6 +348,7 @@ def _pooled(rs: list[Row]) -> dict[str, float]:
     return {
         "goals": sum(r.goals for r in rs),
         "reached": sum(r.reached for r in rs),
+        "in_a_row": sum(r.in_a_row for r in rs),
         "scenes": len(rs),
         "passed": sum(r.passed for r in rs),
         "violations": sum(r.violations for r in rs),
@@ -355,11 +365,12 @@ def _pooled(rs: list[Row]) -> dict[str, float]:
 def summary(rows: list[Row], solvers: list[str]) -> tuple[str, dict[str, Any]]:
     """The totals table: all scenes, then by kind; and its numbers."""
     head = (
-        "| solver | scenes | goals reached | scenes passed | violations (not goals) | steps "
+        "| solver | scenes | goals reached | in a row | scenes passed | violations (not goals) "
+        "| steps "
         "| whole plans [s] | ms / step | median step [ms] | p95 [ms] | max [ms] "
         "| global search [s] | ms / step ÷ mink median |"
     )
-    lines = [head, "|" + "---|" * 13]
+    lines = [head, "|" + "---|" * 14]
     numbers: dict[str, Any] = {}
     kinds = sorted({r.kind for r in rows})
     for group in ["all", *kinds]:
@@ -375,9 +386,11 @@ def summary(rows: list[Row], solvers: list[str]) -> tuple[str, dict[str, Any]]:
             label = f"**{s}**" if group == "all" else f"{s} ({group})"
             lines.append(
                 f"| {label} | {p['scenes']} | {p['reached']}/{p['goals']} "
+                f"| {p['in_a_row']}/{p['goals']} "
                 f"| {p['passed']}/{p['scenes']} | {p['violations']} | {p['steps']} "
                 f"| {_g(p['wall_s'])} | {_g(p['ms_per_step'])} | {_g(p['median_ms'])} "
-                f"| {_g(p['p95_ms'])} | {_g(p['max_ms'])} | {_g(p['global_s'])} | {_g(ratio)} |"
+                f"| {_g(p['p95_ms'])} | {_g(p['max_ms'])} "
+                f"| {_g(p['global_s']) if p['global_s'] else '0'} | {_g(ratio)} |"
             )
     return "\n".join(lines), numbers
 
@@ -420,7 +433,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None, help=f"raw numbers (default {RESULTS})")
     ap.add_argument("--doc", action="store_true", help="rewrite docs/benchmarks.md's section")
     ap.add_argument("--no-doc", action="store_true", help="leave docs/benchmarks.md alone")
+    ap.add_argument(
+        "--render", type=Path, default=None, help="rewrite the doc from a results JSON, no runs"
+    )
     args = ap.parse_args(argv)
+    if args.render:
+        saved = json.loads(args.render.read_text(encoding="utf-8"))
+        nan = {k for k, f in Row.__dataclass_fields__.items() if f.type == "float"}
+        rows_in = [
+            Row(**{k: (math.nan if v is None and k in nan else v) for k, v in r.items()})
+            for r in saved["rows"]
+        ]
+        block = markdown(rows_in, saved["meta"])
+        print(block)
+        if not args.no_doc:
+            bench_common.write_section(
+                "family", "benchmarks/family.py", "## Family of cavity scenes", block
+            )
+        return 0
     if args.jobs < 1:
         raise SystemExit("--jobs must be at least 1")
     only = args.only if args.only else (list(SMOKE_SCENES) if args.smoke else None)

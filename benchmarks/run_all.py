@@ -1,11 +1,13 @@
-"""Every benchmark in one command: speed, scaling and (when its extra is there) the peers.
+"""Every benchmark in one command: speed, scaling, (when its extra is there) the peers, the family.
 
 ``python3 benchmarks/run_all.py`` regenerates ``docs/benchmarks.md``'s "Speed" and "Scaling"
 sections (each between its own markers; nothing else in the file is touched), the plots in
 ``docs/img/`` and the raw numbers in ``benchmarks/results/``, then runs
-``benchmarks/peers_bench.py`` (which rewrites the peers tables between *its* markers). Each
+``benchmarks/peers_bench.py`` (which rewrites the peers tables between *its* markers) and
+``benchmarks/family.py`` (the family of cavity scenes, between its own markers). Each
 benchmark runs in its own process, one after the other. ``--smoke`` runs each one's tiny CI
-version (no doc changes); ``--skip peers`` (or ``speed``, ``scaling``) leaves one out.
+version (no doc changes); ``--skip peers`` (or ``speed``, ``scaling``, ``family``) leaves one
+out.
 """
 
 from __future__ import annotations
@@ -17,8 +19,13 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-BENCHMARKS = ("speed", "scaling", "peers")
-SCRIPTS = {"speed": "speed.py", "scaling": "scaling.py", "peers": "peers_bench.py"}
+BENCHMARKS = ("speed", "scaling", "peers", "family")
+SCRIPTS = {
+    "speed": "speed.py",
+    "scaling": "scaling.py",
+    "peers": "peers_bench.py",
+    "family": "family.py",
+}
 
 
 def main(argv: list[str] | None = None) -> int:
