@@ -188,7 +188,8 @@ def run_vofabrik(scene: Scene, kind: str, smoke: bool) -> Row:
     row.steps = len(traj.steps)
     row.ms_per_step = 1e3 * row.wall_s / max(row.steps, 1)
     row.global_s, row.global_searches = global_search(traj.meta)
-    local = [st.compute_time for st in traj.steps if st.status is not StepStatus.BRIDGED]
+    whole = (StepStatus.BRIDGED, StepStatus.SEARCHED)  # a search's time, on its first step
+    local = [st.compute_time for st in traj.steps if st.status not in whole]
     times_into(row, np.array(local))
     row.statuses = {}
     for st in traj.steps:

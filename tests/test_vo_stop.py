@@ -70,7 +70,9 @@ def _wrapped_solves(monkeypatch, steps: int) -> list[tuple[tuple, tuple]]:
     monkeypatch.setattr(vo, "vo_solve", recorded)
     scene = vofabrik.load_scene("cavity-wrapped")
     vofabrik.plan(
-        dataclasses.replace(scene, fallback=None, max_steps=steps), fallback=False, solver="vo-fabrik"
+        dataclasses.replace(scene, fallback=None, max_steps=steps),
+        fallback=False,
+        solver="vo-fabrik",
     )
     return calls
 

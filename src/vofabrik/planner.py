@@ -1571,7 +1571,7 @@ def plan(
                     elapsed = time.perf_counter() - t0
                     searches.append(
                         {"goal": gi, "time": t, "found": sres.found, "steps_solved": sres.solved,
-                         "nodes": sres.nodes, "path": len(sres.path), "seconds": elapsed}
+                         "nodes": sres.nodes, "path": len(sres.path), "compute_time": elapsed}
                     )  # fmt: skip
                     for k, sstep in enumerate(sres.path):
                         t = t + scene.time_step
