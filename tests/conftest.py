@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import tempfile
 from pathlib import Path
 
@@ -16,6 +17,21 @@ os.environ.setdefault("VOFABRIK_CACHE_DIR", tempfile.mkdtemp(prefix="vofabrik-te
 import vofabrik
 
 DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def sigint_raises_keyboard_interrupt():
+    """SIGINT handled as Python does by default (``KeyboardInterrupt``) for the whole session.
+
+    Some tests send SIGINT to this process or to a process they start and expect that. Python
+    installs the handler only when SIGINT was not ignored at start-up, and a runner that starts
+    pytest as a background job of a non-interactive shell (``cmd &``) or under ``nohup`` ignores
+    it, for this process and for every process it starts. A handler set here is reset to the
+    default action, not inherited as ignored, in the processes the tests start.
+    """
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
 
 
 @pytest.fixture(scope="session")
