@@ -19,10 +19,19 @@ def _case(rng):
 
 
 def _rank(v, v_pref):
-    """The place of candidate ``v`` in the full, stably sorted candidate list."""
-    cand, order = tip_vo._ranked(v_pref, float(np.linalg.norm(v_pref)), tip_vo.DIRECTIONS,
-                                 tip_vo.SPEEDS)  # fmt: skip
-    return int(np.flatnonzero((cand[order] == v).all(axis=1))[0])
+    """The place of candidate ``v`` in the full, stably sorted candidate list.
+
+    The list is ``choose_velocities``' own with no spheres (every candidate admissible), so it
+    comes from the kernels' arithmetic: the candidates scale with ``|v_pref|``, and a norm taken
+    here by NumPy (a BLAS dot product, which rounds otherwise on some CPUs) would make them
+    differ from the kernels' in the last bits.
+    """
+    none = np.zeros((0, 3))
+    count = len(tip_vo.DIRECTIONS) * len(tip_vo.SPEEDS)
+    args = (np.zeros(3), v_pref, tip_vo.DIRECTIONS, tip_vo.SPEEDS, none, none, np.zeros(0))
+    ranked = tip_vo.choose_velocities(*args, 0.0, 1.0, count)
+    assert len(ranked) == count
+    return int(np.flatnonzero((ranked == v).all(axis=1))[0])
 
 
 def test_the_first_velocity_is_the_sorted_list_s_first_admissible_one():
