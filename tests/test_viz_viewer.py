@@ -130,10 +130,9 @@ def test_play_advances_and_pause_stops(view):
     deadline = time.monotonic() + 20
     while view.row < 3 and time.monotonic() < deadline:
         time.sleep(0.05)
-    view.pause()
-    assert view.row >= 3
-    time.sleep(0.3)  # let a tick in flight land
+    view.pause()  # returns after any tick in flight: no row advances after it
     stopped = view.row
+    assert stopped >= 3
     time.sleep(0.5)
     assert view.row == stopped and not view.playing
 

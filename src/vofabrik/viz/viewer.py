@@ -273,7 +273,10 @@ class Viewer:
         self._playing.set()
 
     def pause(self) -> None:
-        self._playing.clear()
+        """Stop playback; no row advances after this returns (the player advances under the
+        same lock, after checking that playback is still on)."""
+        with self._lock:
+            self._playing.clear()
 
     @property
     def playing(self) -> bool:
@@ -474,13 +477,14 @@ class Viewer:
             tr = self.trajectory
             dt = float(np.median(np.diff(tr.times))) if len(tr.times) > 1 else 0.2
             time.sleep(max(0.02, dt / float(self.speed.value)))
-            if not self._playing.is_set():
-                continue
-            nxt = self._row + 1
-            if nxt >= len(tr.positions):
-                self.pause()
-                continue
-            self.show(nxt)
+            with self._lock:
+                if not self._playing.is_set():
+                    continue
+                nxt = self._row + 1
+                if nxt >= len(self.trajectory.positions):
+                    self.pause()
+                    continue
+                self.show(nxt)
 
 
 def _free_port(host: str) -> int:
