@@ -370,46 +370,56 @@ def test_resume_after_a_run_limit_plans_exactly_the_rest(folder, serial):
     assert [r.index for r in rev.rows] == [0, 1, 2, 3]
 
 
-#: 60 targets: enough that the sweep cannot finish between the journal's second row and the kill
-#: (with the 4-run grid it sometimes did, each run being a few milliseconds)
-KILL_GRID = (
-    GRID.replace("name: small-map", "name: kill-map")
-    .replace(
-        "x: {min: 2.6, max: 2.7, step: 0.1}\n  y: [-0.1, 0.1]",
-        "x: {min: 2.5, max: 2.7, step: 0.1}\n  y: {min: -0.2, max: 0.2, step: 0.1}\n"
-        "  z: [-0.1, 0.0, 0.1]",
-    )
-    .replace("\n  z: 0.0\n", "\n")
-)
+#: The sweep of the kill test: the small grid's 4 runs under a name of its own.
+KILL_GRID = GRID.replace("name: small-map", "name: kill-map")
+
+#: A sweep in this process (``--workers 1``) whose third run waits, before it starts, until
+#: its stdin closes: the test kills it there, after exactly two rows reached the journal.
+KILL_SCRIPT = """
+import sys
+from vofabrik import cli
+from vofabrik.sweep import executors
+real, n = executors.execute, [0]
+def execute(spec):
+    n[0] += 1
+    if n[0] == 3:
+        print("third run", flush=True)
+        sys.stdin.read()
+    return real(spec)
+executors.execute = execute
+sys.exit(cli.main(["sweep", sys.argv[1], "-o", sys.argv[2], "--workers", "1", "--quiet"]))
+"""
 
 
 def test_a_killed_sweep_loses_only_the_runs_in_flight(folder):
     """kill -9 after two rows reached the journal; the rerun plans exactly the missing runs."""
     grid = write(folder, "kill-grid.yaml", KILL_GRID)
-    assert len(sweep.load_sweep(grid).runs) == 45
+    assert len(sweep.load_sweep(grid).runs) == 4
     out = folder / "killed.csv"
     journal = Journal.for_table(out)
     env = {**os.environ, "PYTHONPATH": str(Path(sweep.__file__).parents[2])}
     p = subprocess.Popen(
-        [sys.executable, "-m", "vofabrik.cli", "sweep", str(grid), "-o", str(out),
-         "--workers", "1", "--quiet"],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        [sys.executable, "-c", KILL_SCRIPT, str(grid), str(out)],
+        env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+        text=True,
     )  # fmt: skip
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and p.poll() is None:
-        if journal.exists() and journal.read_text().count("\n") >= 2:
-            break
-        time.sleep(0.02)
-    p.send_signal(signal.SIGKILL)
-    p.wait()
-    assert p.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == "third run"
+        p.send_signal(signal.SIGKILL)
+    finally:
+        p.kill()
+        p.wait()
+        for f in (p.stdin, p.stdout):
+            if f is not None:
+                f.close()
+    assert p.returncode == -signal.SIGKILL
     assert not out.exists()
     finished = {r.run_id for r in Journal(journal).read()}
-    assert 2 <= len(finished) < 45
+    assert len(finished) == 2
     with journal.open("a") as f:
         f.write('{"index": 3, "run_id": "cut sh')  # a line a kill cut short is skipped
     rest = sweep.run(grid, out, workers=1, quiet=True)
-    assert rest.resumed == len(finished) and rest.ran == 45 - len(finished)
+    assert rest.resumed == 2 and rest.ran == 2
     whole = sweep.run(grid, folder / "kill-serial.csv", workers=1, quiet=True)
     assert fixed(rest.rows) == fixed(whole.rows)
     assert not journal.exists()
