@@ -133,8 +133,7 @@ def test_page_shows_the_arm_and_the_slider_scrubs_it(browser, tmp_path):
         page.goto(v.url)
         page.get_by_text("Timeline").wait_for(timeout=30_000)
         assert _wait(lambda: arm_pixels(_shot(page)).sum() > 400), "no arm on the page"
-        time.sleep(0.5)  # let the frame settle
-        first = _shot(page)
+        first = _settled(lambda: _shot(page))  # the frame drawn, not one in progress
         Image.fromarray(first).save(tmp_path / "first.png")
         assert (first.min(axis=2) < 240).mean() > 0.05  # not a blank page
         page.get_by_text("0 of 11").wait_for(timeout=10_000)
@@ -145,8 +144,7 @@ def test_page_shows_the_arm_and_the_slider_scrubs_it(browser, tmp_path):
         page.keyboard.press("End")
         assert _wait(lambda: v.row == 11), f"the server shows row {v.row}"
         page.get_by_text("11 of 11").wait_for(timeout=10_000)
-        time.sleep(0.5)
-        last = _shot(page)
+        last = _settled(lambda: _shot(page))
         Image.fromarray(last).save(tmp_path / "last.png")
         assert np.abs(first.astype(int) - last.astype(int)).sum(axis=2).astype(bool).mean() > 0.005
         # the arm moved on screen (the panel on the right stays out of the comparison)
