@@ -125,6 +125,10 @@ class _Obstacles:
         self.c = np.array(self.centres).reshape(-1, 3)
         self.r = np.array(self.radii)
         self.v = np.array([s[3] for s in self.shapes]).reshape(-1, 3)
+        #: each static shape's FCL placement, made once (None for a moving shape)
+        self.fixed = [
+            None if np.any(s[3] != 0.0) else coal.Transform3s(s[1], s[2]) for s in self.shapes
+        ]
 
     def _shapes(self, ob: Obstacle):
         coal = self.coal
@@ -414,72 +418,86 @@ def check(
         for k in range(i + 1, len(frames))
         if abs(int(frames[i]) - int(frames[k])) >= 2
     ]
+    link_geom = [arm.geom.geometryObjects[k].geometry for k in arm.objects]
+    link_name = [
+        arm.model.frames[arm.geom.geometryObjects[k].parentFrame].name for k in arm.objects
+    ]
+    pair_i = np.array([i for i, _ in pairs], dtype=np.int64)
+    pair_k = np.array([k for _, k in pairs], dtype=np.int64)
     req = coal.DistanceRequest()
+    result = coal.DistanceResult()  # one result, cleared before each query
+
+    def distance(g1: Any, tf1: Any, g2: Any, tf2: Any) -> float:
+        result.clear()
+        return float(coal.distance(g1, tf1, g2, tf2, req, result))
+
     state: dict[str, Any] = {"queries": 0, "obs": np.inf, "self": np.inf, "samples": 0}
 
     def sample(q: np.ndarray, t: float, at: float, sets: list[_Obstacles]) -> None:
         arm.set(q)
         place = arm.placements()
         state["samples"] += 1
+        tfs: list[Any] = [None] * len(place)  # the links' FCL placements, made when first asked
         for obs in sets:
-            obstacle_distances(place, obs, t, at)
-        self_distances(place, at)
+            obstacle_distances(place, tfs, obs, t, at)
+        self_distances(place, tfs, at)
 
-    def obstacle_distances(place: list, obs: _Obstacles, t: float, at: float) -> None:
+    def link_tf(place: list, tfs: list, i: int) -> Any:
+        if tfs[i] is None:
+            tfs[i] = coal.Transform3s(*place[i])
+        return tfs[i]
+
+    def obstacle_distances(place: list, tfs: list, obs: _Obstacles, t: float, at: float) -> None:
+        if not len(obs.r):
+            return
         centres = obs.c + t * obs.v
-        for gi, (R, p) in enumerate(place):
-            g = arm.geom.geometryObjects[arm.objects[gi]].geometry
-            if len(centres):
-                gap = np.linalg.norm(centres - p, axis=1) - obs.r - bounds[gi]
-                near = np.flatnonzero(gap < scene.margin + reach)
-            else:
-                near = np.zeros(0, dtype=np.int64)
-            for si in near:
-                shape, Ro, po, _, owner = obs.shapes[si]
-                d = coal.distance(
-                    g,
-                    coal.Transform3s(R, p),
-                    shape,
-                    coal.Transform3s(Ro, po + t * obs.v[si]),
-                    req,
-                    coal.DistanceResult(),
+        ends = np.array([p for _, p in place]).reshape(-1, 3)
+        # every link's bounding sphere against every obstacle's at once; FCL for the close pairs
+        d = centres[None, :, :] - ends[:, None, :]
+        gap = np.sqrt(np.add.reduce(d * d, axis=2)) - obs.r[None, :] - bounds[:, None]
+        links, shapes = np.nonzero(gap < scene.margin + reach)
+        lowest = np.inf
+        for gi, si in zip(links.tolist(), shapes.tolist()):
+            shape, Ro, po, _, owner = obs.shapes[si]
+            tf = obs.fixed[si]
+            if tf is None:
+                tf = coal.Transform3s(Ro, po + t * obs.v[si])
+            dist = distance(link_geom[gi], link_tf(place, tfs, gi), shape, tf)
+            lowest = min(lowest, dist)
+            if dist < scene.margin:
+                add(
+                    ViolationKind.COLLISION,
+                    at,
+                    f"{link_name[gi]} to {obs.label}[{owner}]: {dist:.5f} m < margin "
+                    f"{scene.margin} m",
                 )
-                state["queries"] += 1
-                state["obs"] = min(state["obs"], d)
-                if d < scene.margin:
-                    link = arm.model.frames[
-                        arm.geom.geometryObjects[arm.objects[gi]].parentFrame
-                    ].name
-                    add(
-                        ViolationKind.COLLISION,
-                        at,
-                        f"{link} to {obs.label}[{owner}]: {d:.5f} m < margin {scene.margin} m",
-                    )
+        state["queries"] += len(links)
+        state["obs"] = min(state["obs"], lowest)
 
-    def self_distances(place: list, at: float) -> None:
-        for i, k in pairs:
-            (Ri, pi), (Rk, pk) = place[i], place[k]
-            if np.linalg.norm(pi - pk) - bounds[i] - bounds[k] > scene.margin + reach:
-                continue
-            gi_ = arm.geom.geometryObjects[arm.objects[i]].geometry
-            gk_ = arm.geom.geometryObjects[arm.objects[k]].geometry
-            d = coal.distance(
-                gi_,
-                coal.Transform3s(Ri, pi),
-                gk_,
-                coal.Transform3s(Rk, pk),
-                req,
-                coal.DistanceResult(),
+    def self_distances(place: list, tfs: list, at: float) -> None:
+        if not len(pairs):
+            return
+        ends = np.array([p for _, p in place]).reshape(-1, 3)
+        # the pairs' bounding spheres at once; FCL for those that can come within the margin
+        d = ends[pair_i] - ends[pair_k]
+        gap = np.sqrt(np.add.reduce(d * d, axis=1)) - bounds[pair_i] - bounds[pair_k]
+        close = np.flatnonzero(gap <= scene.margin + reach).tolist()
+        lowest = np.inf
+        for n in close:
+            i, k = pairs[n]
+            dist = distance(
+                link_geom[i], link_tf(place, tfs, i), link_geom[k], link_tf(place, tfs, k)
             )
-            state["queries"] += 1
-            state["self"] = min(state["self"], d)
-            if d < scene.margin:
+            lowest = min(lowest, dist)
+            if dist < scene.margin:
                 add(
                     ViolationKind.SELF_COLLISION,
                     at,
                     f"links {arm.objects[i]} and "
-                    f"{arm.objects[k]}: {d:.5f} m < margin {scene.margin} m",
+                    f"{arm.objects[k]}: {dist:.5f} m < margin {scene.margin} m",
                 )
+        state["queries"] += len(close)
+        state["self"] = min(state["self"], lowest)
 
     def lever(q: np.ndarray) -> np.ndarray:
         arm.set(q)
