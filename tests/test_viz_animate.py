@@ -62,6 +62,37 @@ def test_frames_match_a_fresh_drawing_of_the_row(scene, traj):
     assert not np.array_equal(moved, fresh.draw(0))
 
 
+def test_a_frame_is_the_whole_drawing_but_where_the_arm_crosses_a_face(scene, traj):
+    """A frame is the background drawn once with the moving artists drawn over it: the same
+    pixels as drawing the whole figure, except where a translucent face that the whole
+    drawing puts in front of the arm now lies under it."""
+    r = animate.FrameRenderer(scene, traj, size=(640, 320), steps=True)
+    frame = r.draw(5)
+    r.canvas.draw()  # the whole figure, the usual way
+    whole = np.asarray(r.canvas.buffer_rgba())[:, :, :3]
+    differ = np.any(frame != whole, axis=2)
+    x0 = int(min(a.get_tightbbox().x0 for a in r.step_axes))
+    assert x0 > r.ax.bbox.x1
+    assert not differ[:, x0:].any()  # the per-step plots, their cursors and legend
+    assert 0 < differ.sum() < 0.01 * differ.size
+
+
+def test_gif_frames_keep_the_colours_of_the_drawing(tmp_path, scene, traj):
+    out = animate.animate(scene, traj, tmp_path / "a.gif", size=(640, 320), progress=False)
+    gif = [np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(Image.open(out.path))]
+    r = animate.FrameRenderer(scene, traj, size=(640, 320), steps=True)
+    for row in (0, 4, 7):
+        drawn = r.draw(row).astype(int)
+        shown = gif[row].astype(int)
+        assert np.abs(drawn - shown).mean() < 0.5  # of 255
+        # each colour that covers 20 pixels or more in the drawing (the thin lines' own
+        # colours among them) is in the GIF's frame, within 30 levels over R, G and B
+        colours, counts = np.unique(drawn.reshape(-1, 3), axis=0, return_counts=True)
+        palette = np.unique(shown.reshape(-1, 3), axis=0)
+        for c in colours[counts >= 20]:
+            assert np.abs(palette - c).sum(axis=1).min() <= 30, c
+
+
 def test_mp4_is_written(tmp_path, scene, traj):
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
     out = animate.animate(

@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from operator import attrgetter
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,12 @@ class Animation:
 class FrameRenderer:
     """Draws the scene once, then moves the arm, the moving obstacles, the tip path and the
     per-step cursors to any trajectory row.
+
+    Everything that does not move (axes, ticks and their labels, panes, static obstacles, goals,
+    the per-step plots) is drawn once into a background image; a frame is that image with the
+    moving artists drawn over it, about a tenth of a whole drawing's work. So the arm is drawn
+    over the static obstacles, also where a whole drawing's depth order would put a translucent
+    obstacle's face in front of it.
 
     Args:
         scene, trajectory: What to show.
@@ -83,7 +90,23 @@ class FrameRenderer:
         ]
         self.tip = shapes.tip_path(scene.robot, trajectory.positions)
         self.shapes = shapes.scene_shapes(scene)
-        self.title = self.ax.set_title("", fontsize=9)
+        # placed once where the axes place it when they draw it (a frame draws it alone); a
+        # given y turns their placing off, and the 3D axes scale a given y by 0.92
+        self.title = self.ax.set_title("", fontsize=9, y=1.0)
+        self.title.set_y(1.0)
+        drawn = self.artists
+        moving_obstacles = [
+            art
+            for shape, art in zip(self.shapes, drawn.obstacles)
+            if shape.moving and len(shape.faces)
+        ]
+        #: drawn anew in each frame, in this order, over the background
+        self.moving: list[Any] = [*moving_obstacles, *drawn.links]
+        self.moving += [x for x in (drawn.joints, drawn.tip_path) if x is not None]
+        for cursor in self.cursors:
+            self.moving += _from(cursor)
+        self.moving.append(self.title)
+        self._background: Any = None
 
     def draw(self, row: int) -> np.ndarray:
         """Render row ``row``; returns the frame as RGB ``(height, width, 3)`` uint8."""
@@ -112,9 +135,38 @@ class FrameRenderer:
             f"{self.scene.name}: t = {time:.1f} s, row {s} of {len(tr.times) - 1}"
             + (f", goal {tr.steps[s - 1].goal}" if s > 0 and len(tr.steps) >= s else "")
         )
-        self.canvas.draw()
+        if self._background is None:
+            self._background = self._draw_background()
+        self.canvas.restore_region(self._background)
+        for art in self.moving:
+            if hasattr(art, "do_3d_projection"):  # what a 3D axes' draw does for its collections
+                art.do_3d_projection()
+            art.axes.draw_artist(art)
         rgba = np.asarray(self.canvas.buffer_rgba())
         return np.array(rgba[:, :, :3])
+
+    def _draw_background(self) -> Any:
+        """The whole figure drawn without the moving artists, as a region to restore."""
+        for art in self.moving:
+            art.set_visible(False)
+        try:
+            self.canvas.draw()
+        finally:
+            for art in self.moving:
+                art.set_visible(True)
+        return self.canvas.copy_from_bbox(self.figure.bbox)
+
+
+def _from(artist: Any) -> list[Any]:
+    """``artist`` and what its 2D axes draw after it (lines added later, the legend, the
+    spines), in the axes' drawing order: drawn anew over it, they cover it as they do in a
+    whole drawing."""
+    ax = artist.axes
+    order = sorted(
+        (a for a in ax.get_children() if a is not ax.patch and a.get_visible()),
+        key=attrgetter("zorder"),
+    )
+    return order[order.index(artist) :]
 
 
 def frame_rows(trajectory: Trajectory, stride: int = 1, max_frames: int | None = None) -> list[int]:
@@ -190,18 +242,21 @@ def animate(
     with _progress(len(rows), progress) as bar:
         frames = _frames(renderer, rows, bar)
         if suffix == ".gif":
-            shape = _write_gif(out, frames, fps)
+            # one palette for every frame, from the first, middle and last rows' frames
+            samples = [renderer.draw(r) for r in (rows[0], rows[len(rows) // 2], rows[-1])]
+            shape = _write_gif(out, frames, fps, np.concatenate(samples))
         else:
             shape = _write_mp4(out, frames, fps)
     return Animation(out, tuple(rows), shape, float(fps))
 
 
-def _write_gif(path: Path, frames: Iterator[np.ndarray], fps: float) -> tuple[int, int]:
-    from PIL import Image
-
-    images = [
-        Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames
-    ]
+def _write_gif(
+    path: Path, frames: Iterator[np.ndarray], fps: float, sample: np.ndarray
+) -> tuple[int, int]:
+    """The frames as a GIF in one palette, made from ``sample`` (RGB pixels): the scene's
+    colours are the same in every frame."""
+    palette = _Palette(sample)
+    images = [palette.image(f) for f in frames]
     images[0].save(
         path,
         save_all=True,
@@ -211,6 +266,61 @@ def _write_gif(path: Path, frames: Iterator[np.ndarray], fps: float) -> tuple[in
         optimize=False,
     )
     return images[0].size
+
+
+class _Palette:
+    """256 colours (the most a GIF holds) chosen from sample pixels, and each frame's pixels
+    mapped to the nearest of them.
+
+    The mapping is exact (Pillow's own maps white to 252 grey, for one) and remembered per
+    colour in a table of all 2^24, so a frame costs two lookups per pixel once its colours have
+    been seen; choosing a palette per frame instead costs ~30 times as much."""
+
+    def __init__(self, sample: np.ndarray) -> None:
+        from PIL import Image
+
+        # the most frequent colours exactly (the background, the lines' own colours), then
+        # colours that cover the rest (the blends along edges, small marks); median cut, which
+        # follows the pixel counts, would merge a thin line's colour into the greys
+        colours, counts = np.unique(_packed(sample), return_counts=True)
+        common = colours[np.argsort(-counts, kind="stable")[:EXACT_COLOURS]]
+        blends = 256 - len(common)
+        chosen = Image.fromarray(sample).quantize(colors=blends, method=Image.Quantize.MAXCOVERAGE)
+        cut = np.array(chosen.getpalette() or [], dtype=np.int64).reshape(-1, 3)[:blends]
+        self.rgb = np.concatenate([_unpacked(common), cut])
+        self.flat = [int(v) for v in self.rgb.ravel()]
+        self.index = np.zeros(1 << 24, dtype=np.uint8)  # colour -> palette entry, once known
+        self.known = np.zeros(1 << 24, dtype=bool)
+
+    def image(self, frame: np.ndarray) -> Any:
+        from PIL import Image
+
+        packed = _packed(frame)
+        new = np.unique(packed[~self.known[packed]])
+        if len(new):
+            d = ((_unpacked(new)[:, None, :] - self.rgb[None, :, :]) ** 2).sum(axis=2)
+            self.index[new] = np.argmin(d, axis=1)
+            self.known[new] = True
+        h, w = frame.shape[:2]
+        im = Image.frombytes("P", (w, h), self.index[packed].tobytes())
+        im.putpalette(self.flat)
+        return im
+
+
+#: Palette entries of :class:`_Palette` given to the sample's most frequent colours as they are.
+EXACT_COLOURS = 128
+
+
+def _packed(rgb: np.ndarray) -> np.ndarray:
+    """RGB pixels ``(..., 3)`` uint8 as 24-bit integers, flat."""
+    f = rgb.reshape(-1, 3).astype(np.uint32)
+    return (f[:, 0] << 16) | (f[:, 1] << 8) | f[:, 2]
+
+
+def _unpacked(packed: np.ndarray) -> np.ndarray:
+    """24-bit colours back to RGB rows ``(k, 3)`` int64."""
+    p = packed.astype(np.int64)
+    return np.stack([(p >> 16) & 255, (p >> 8) & 255, p & 255], axis=1)
 
 
 def _write_mp4(path: Path, frames: Iterator[np.ndarray], fps: float) -> tuple[int, int]:
