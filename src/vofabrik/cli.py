@@ -399,9 +399,12 @@ def _version() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from vofabrik import jit
+
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args))
+        with jit.progress():  # one line on a terminal while kernels compile
+            return int(args.func(args))
     except (VofabrikError, OSError) as exc:  # OSError: e.g. an output file that cannot be written
         message = " ".join(str(exc).split())  # one line, always
         print(f"vofabrik: error: {message}", file=sys.stderr)

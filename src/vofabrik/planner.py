@@ -13,7 +13,6 @@ clear by the margin, along the motion as well.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 
@@ -21,7 +20,7 @@ import numpy as np
 
 from vofabrik import bridge as bridge_
 from vofabrik import fallback as fallback_
-from vofabrik import fast_step, motion_check, safety, seed, tip_vo, vo, vo_orient
+from vofabrik import fast_step, jit, motion_check, safety, seed, tip_vo, vo, vo_orient
 from vofabrik import goal as tipgoal
 from vofabrik import near as near_
 from vofabrik.errors import InvalidInputError
@@ -1174,13 +1173,13 @@ def _plan_oriented(
             break
         if sensing is not None:
             sensing.update(t)
-        t0 = time.perf_counter()
+        t0 = jit.clock()
         if target is None:
             res = run.step_oriented(q, spec, t)
         else:
             moved = run.step(q, target, t)
             res = None if moved is None else (*moved, tipgoal.angle_error(spec, run.pose(moved[0])))
-        elapsed = time.perf_counter() - t0
+        elapsed = jit.clock() - t0
         if res is None:
             status, reason = GoalStatus.BLOCKED, "the arm could not stay clear"
             ended = True
@@ -1244,13 +1243,13 @@ class _Sensing:
 
     def update(self, t: float) -> None:
         """Use the frame in effect at ``t`` [s] for the next step."""
-        t0 = time.perf_counter()
+        t0 = jit.clock()
         k = self.sensor.index_at(t)
         if k != self.current:
             run = self.run
             run.arr = _with_cloud(run.scene, run.scene_arr, self.sensor.frame(k).cloud)
             self.current = k
-        self.pending = (k, time.perf_counter() - t0)
+        self.pending = (k, jit.clock() - t0)
 
     def commit(self) -> None:
         """The step planned after the last :meth:`update` was taken."""
@@ -1443,9 +1442,9 @@ def plan(
                     elif bridge_cfg is not None and not bridged:  # back out, then thread in
                         bridged = True
                         retreat = [*scene.goals[:gi][::-1], tip0]
-                        t0 = time.perf_counter()
+                        t0 = jit.clock()
                         res = bridge_.plan_bridge(run, q, goal, t, retreat, bridge_cfg)
-                        elapsed = time.perf_counter() - t0
+                        elapsed = jit.clock() - t0
                         bridges.append({"goal": gi, "time": t, **res.summary(elapsed)})
                         if res.status is bridge_.BridgeStatus.FOUND:
                             for k, q_new in enumerate(res.path):
@@ -1466,9 +1465,9 @@ def plan(
                     break
                 if sensing is not None:
                     sensing.update(t)
-                t0 = time.perf_counter()
+                t0 = jit.clock()
                 out = run.step(q, target, t)
-                elapsed = time.perf_counter() - t0
+                elapsed = jit.clock() - t0
                 if out is None:
                     status = GoalStatus.BLOCKED
                     reason = "the arm could not stay clear"

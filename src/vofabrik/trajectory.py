@@ -69,7 +69,9 @@ class StepRecord:
     Attributes:
         goal: Index of the goal being approached.
         status: See :class:`StepStatus`.
-        compute_time: Wall time of the step [s] (the only field that varies between runs).
+        compute_time: Wall time of the step [s], less the time numba spent compiling or
+            loading kernels during it (:func:`vofabrik.jit.clock`); the only field that varies
+            between runs.
         iterations: FABRIK iterations, over all tries of the step.
         residual: Tip distance to the step's target [m].
         clearance: Smallest clearance over the motion's sub-steps [m].
