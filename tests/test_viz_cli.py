@@ -111,6 +111,17 @@ def test_experiment_figures_next_to_the_table(tmp_path):
     assert Image.open(tmp_path / "cavity-extended.png").size == (1300, 600)
 
 
+def test_experiment_without_matplotlib_names_the_extra_to_install(tmp_path, monkeypatch, capsys):
+    def missing(module):
+        raise cli.MissingExtraError("matplotlib")
+
+    monkeypatch.setattr(cli, "_viz", missing)
+    cli._experiment_figures(tmp_path, [])
+    err = capsys.readouterr().err
+    assert "figures not written: matplotlib is not installed" in err
+    assert 'pip install "vofabrik[experiment]"' in err
+
+
 def test_view_serves_the_page_until_interrupted(files):
     p = subprocess.Popen(
         [

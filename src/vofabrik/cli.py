@@ -163,23 +163,30 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 
 class MissingExtraError(VofabrikError):
-    """A command needs the optional ``viz`` extra, which is not installed."""
+    """A command needs the optional ``viz`` extra, which is not installed: ``module`` is the
+    missing module."""
+
+    def __init__(self, module: str) -> None:
+        from vofabrik.viz import INSTALL_HINT
+
+        self.module = module
+        super().__init__(
+            f"this command needs the viz extra ({module} is not installed): {INSTALL_HINT}"
+        )
 
 
 def _viz(module: str):
     """Import ``vofabrik.viz.<module>``, or raise :class:`MissingExtraError` with the fix."""
     import importlib
 
-    from vofabrik.viz import INSTALL_HINT, missing_extra
+    from vofabrik.viz import missing_extra
 
     try:
         return importlib.import_module(f"vofabrik.viz.{module}")
     except ImportError as exc:
         if not missing_extra(exc):
             raise
-        raise MissingExtraError(
-            f"this command needs the viz extra ({exc.name} is not installed): {INSTALL_HINT}"
-        ) from None
+        raise MissingExtraError(str(exc.name)) from None
 
 
 def _experiment_figures(out, runs) -> None:
@@ -188,7 +195,11 @@ def _experiment_figures(out, runs) -> None:
     try:
         report = _viz("report")
     except MissingExtraError as exc:
-        print(f"vofabrik: figures not written: {exc}", file=sys.stderr)
+        print(
+            f"vofabrik: figures not written: {exc.module} is not installed: "
+            'pip install "vofabrik[experiment]"',
+            file=sys.stderr,
+        )
         return
     for path in report.write_run_figures(
         out, [(f"cavity-{r.home}", cavity(r.home), r.trajectory) for r in runs]
