@@ -65,3 +65,15 @@ def test_moving_obstacle_is_taken_at_its_time():
     assert any(v.kind is ViolationKind.COLLISION for v in report.violations)
     short = Trajectory(arm.joint_names, np.zeros((3, 8)), 0.2 * np.arange(3))
     assert vofabrik.check(scene, short).ok
+
+
+def test_progress_counts_the_configurations_checked():
+    arm = snake8()
+    q1 = np.zeros(8)
+    q1[0] = 1.0
+    scene = Scene(arm, np.zeros(8), [arm.tip(q1)], (Sphere([0.5, 0.6, 0.0], 0.1),))
+    seen: list[tuple[int, int | None]] = []
+    report = vofabrik.check(scene, straight_swing(arm, q1, 20), progress=lambda *a: seen.append(a))
+    assert report.samples > 256  # enough for the calls along the way and the one at the end
+    assert seen[-1] == (report.samples, report.samples)
+    assert [d for d, _ in seen] == sorted(d for d, _ in seen) and len(seen) >= 2

@@ -148,11 +148,17 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from vofabrik import experiment
 
     out = Path(args.output) if args.output else None
-    runs = experiment.run(
-        out,
-        independent_check=not args.no_check,
-        progress=lambda m: print(m, file=sys.stderr, flush=True),
-    )
+    bars = _Bars.if_installed()
+    try:
+        runs = experiment.run(
+            out,
+            independent_check=not args.no_check,
+            progress=lambda m: print(m, file=sys.stderr, flush=True),
+            counter=bars,
+        )
+    finally:
+        if bars is not None:
+            bars.close()
     text = experiment.table(runs)
     print(text)
     if out is not None:
@@ -160,6 +166,40 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         _experiment_figures(out, runs)
     ok = all(r.figures.success and r.check_ok is not False for r in runs)
     return EXIT_OK if ok else EXIT_FAILED
+
+
+class _Bars:
+    """One tqdm bar on stderr per phase of a long command; a phase's bar closes when the
+    next one starts."""
+
+    def __init__(self, tqdm) -> None:
+        self.tqdm = tqdm
+        self.bar = None
+
+    @classmethod
+    def if_installed(cls) -> _Bars | None:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return None
+        return cls(tqdm)
+
+    def __call__(self, what: str, unit: str):
+        self.close()
+        bar = self.tqdm(desc=what, unit=unit, file=sys.stderr, dynamic_ncols=True)
+        self.bar = bar
+
+        def advance(done: int, total: int | None) -> None:
+            if total is not None and bar.total != total:
+                bar.total = total
+            bar.update(done - bar.n)
+
+        return advance
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 class MissingExtraError(VofabrikError):

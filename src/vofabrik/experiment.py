@@ -34,19 +34,44 @@ class ExperimentRun:
     """With the scene's fallback turned off (VO-FABRIK steps alone), when it has one."""
 
 
+#: ``counter(what, unit)`` starts showing one phase of the run and returns ``advance(done,
+#: total)``, called as it goes (``total`` None while unknown); the command line draws bars.
+Counter = Callable[[str, str], Callable[[int, "int | None"], None]]
+
+
 def run(
     out_dir: Path | None = None,
     *,
     independent_check: bool = True,
     progress: Callable[[str], None] | None = None,
+    counter: Counter | None = None,
 ) -> list[ExperimentRun]:
-    """Plan the cavity experiment from ``wrapped`` and ``extended``; check each with FCL."""
+    """Plan the cavity experiment from ``wrapped`` and ``extended``; check each with FCL.
+
+    ``progress`` gets a line as each phase starts (planning, checking), unless ``counter``
+    is given: then each phase counts its planning steps or checked configurations with it."""
+
+    def phase(what: str, unit: str) -> Callable[[int, int | None], None]:
+        if counter is not None:
+            return counter(what, unit)
+        if progress:
+            progress(f"{what} ...")
+        return lambda done, total: None
+
+    def planned(what: str, scene, **kwargs) -> Trajectory:
+        advance = phase(what, "step")
+        steps = [0]
+
+        def on_step(record) -> None:
+            steps[0] += 1
+            advance(steps[0], None)
+
+        return plan(scene, on_step=on_step, **kwargs)
+
     runs = []
     for home in ("wrapped", "extended"):
         scene = cavity(home)
-        if progress:
-            progress(f"planning from the {home} home ...")
-        traj = plan(scene)
+        traj = planned(f"planning from the {home} home", scene)
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
             traj.to_json(out_dir / f"cavity-{home}.json")
@@ -55,17 +80,15 @@ def run(
         if independent_check:
             from vofabrik.fcl_check import check
 
-            if progress:
-                progress(f"checking the {home} run with FCL ...")
-            report = check(scene, traj)
+            advance = phase(f"checking the {home} run with FCL", "sample")
+            report = check(scene, traj, progress=advance)
             # the safety verdict: limits, speeds, clearances (goals are reported on their own)
             ok = not [v for v in report.violations if v.kind.value != "goal"]
             summary = report.summary()
         alone = None
         if scene.fallback is not None:
-            if progress:
-                progress(f"planning from the {home} home without the {scene.fallback} fallback ...")
-            alone = figures(plan(scene, fallback="none"))
+            what = f"planning from the {home} home without the {scene.fallback} fallback"
+            alone = figures(planned(what, scene, fallback="none"))
         runs.append(ExperimentRun(home, traj, figures(traj), ok, summary, alone))
     return runs
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +27,8 @@ from vofabrik.trajectory import GoalStatus, Trajectory
 
 #: Default most configurations :func:`check` samples in one trajectory.
 MAX_SAMPLES = 1_000_000
+#: :func:`check` reports its progress after this many configurations.
+PROGRESS_EVERY = 256
 
 
 class ViolationKind(enum.Enum):
@@ -315,6 +318,7 @@ def check(
     reach: float = 0.1,
     max_samples: int = MAX_SAMPLES,
     sensor: Sensor | None = None,
+    progress: Callable[[int, int | None], None] | None = None,
 ) -> CheckReport:
     """Check ``trajectory`` against ``scene`` independently of the solver.
 
@@ -340,6 +344,8 @@ def check(
             the same frame with the same SHA-256 of its points, and checks the step's motion,
             both ends included, against the frame's raw points (FCL spheres of the cloud's
             ``radius`` about each point, not our voxel spheres) besides the scene's obstacles.
+        progress: Called with the configurations checked so far and their total, every
+            :data:`PROGRESS_EVERY` of them and at the end.
     """
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
         raise InvalidInputError("resolution", resolution, "must be finite and > 0")
@@ -437,6 +443,8 @@ def check(
         arm.set(q)
         place = arm.placements()
         state["samples"] += 1
+        if progress is not None and state["samples"] % PROGRESS_EVERY == 0:
+            progress(state["samples"], int(total))
         tfs: list[Any] = [None] * len(place)  # the links' FCL placements, made when first asked
         for obs in sets:
             obstacle_distances(place, tfs, obs, t, at)
@@ -546,6 +554,8 @@ def check(
             u = s / n_sub
             sample(Q[k] + u * (Q[k + 1] - Q[k]), T[k] + u * (T[k + 1] - T[k]), k + u, within)
 
+    if progress is not None:
+        progress(state["samples"], int(total))
     reached = []
     tips_a = np.array(tips)
     cursor = 0
