@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 import vofabrik
-from vofabrik import fabrik, safety
+from vofabrik import fabrik, jit, safety
 from vofabrik.robot.model import Robot
 from vofabrik.scene.scene import Scene
 from vofabrik.trajectory import Trajectory
@@ -334,14 +334,15 @@ def ik_part(r: Robot, count: int, seed: int, with_obstacles: bool) -> tuple[list
         return row
 
     # vofabrik: solve_ik (no obstacles) or the batch's VO-FABRIK IK with the scene, one by one
+    # (timed by jit.clock: a first call's compilation or cache load is not counted)
     qs, times = [], []
     for t in targets:
-        t0 = time.perf_counter()
+        t0 = jit.clock()
         if with_obstacles:
             q = vofabrik.solve_ik_batch(r, t[None], q0, scene=scene, threads=1).q[0]
         else:
             q = vofabrik.solve_ik(r, t, q0).q
-        times.append(time.perf_counter() - t0)
+        times.append(jit.clock() - t0)
         qs.append(np.array(q))
     rows.append(judge("vofabrik", qs, times))
     if not with_obstacles:
@@ -399,9 +400,9 @@ def oriented_part(r: Robot, count: int, seed: int) -> list[IKRow]:
     for name, solve in solvers.items():
         good, times = [], []
         for F in poses:
-            t0 = time.perf_counter()
+            t0 = jit.clock()  # without the first call's compilation
             q = solve(F)
-            times.append(time.perf_counter() - t0)
+            times.append(jit.clock() - t0)
             G = r.frames(q)[-1]
             angle = rotation_angle(G[:3, :3], F[:3, :3])
             good.append(ok(r, q, F[:3, 3]) and angle <= ANGLE)
