@@ -201,14 +201,13 @@ class _Line:
         self.stream = stream
         self.tty = _isatty(stream)
         self.open = False  # our line is the last one written, without its newline
-        self.started: float | None = None
+        self.started = False  # whether a kernel of ours has started compiling
         self.width = 0
         self.expected: set[Any] = set()
         self.done: set[Any] = set()
 
     def starts(self, d: Any, nested: bool) -> None:
-        if self.started is None:
-            self.started = time.perf_counter()
+        self.started = True
         if not nested or d not in self.expected:
             self.expected |= {c for c in callees(d) if not c.overloads and not _cached(c)}
         self.expected.add(d)
@@ -237,10 +236,10 @@ class _Line:
             self.open = False
             self.width = 0
 
-    def finish(self) -> None:
-        if self.started is None or not self.tty:
+    def finish(self, took: float) -> None:
+        """The last state: how many kernels compiled, in ``took`` seconds of compiling."""
+        if not self.started or not self.tty:
             return
-        took = time.perf_counter() - self.started
         self._write(f"compiled {len(self.done)} kernels in {took:.0f} s (cached for the next runs)")
         self.close()
 
@@ -270,6 +269,7 @@ def progress(stream: TextIO | None = None) -> Iterator[None]:
     meanwhile so that other output starts on a line of its own."""
     out = stream if stream is not None else sys.stderr
     line = _Line(out)
+    before = seconds()
     previous, _WATCH.line = _WATCH.line, line
     saved = (sys.stdout, sys.stderr)
     if line.tty:
@@ -282,7 +282,7 @@ def progress(stream: TextIO | None = None) -> Iterator[None]:
     finally:
         _WATCH.line = previous
         sys.stdout, sys.stderr = saved
-        line.finish()
+        line.finish(seconds() - before)
 
 
 def _isatty(stream: Any) -> bool:
