@@ -255,9 +255,12 @@ def scene_shapes(scene: Scene) -> tuple[ObstacleShape, ...]:
 
 
 def tip_path(robot: Robot, positions: np.ndarray) -> np.ndarray:
-    """Tip positions [m] ``(k, 3)`` of configurations ``(k, n)`` [rad]."""
+    """Tip positions [m] ``(k, 3)`` of configurations ``(k, n)`` [rad].
+
+    One configuration at a time, with the kernel the planner has compiled already: the batch
+    form's parallel kernel takes ~5 s to compile for a path drawn in milliseconds either way."""
     pos = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, robot.n_joints)
-    return np.asarray(robot.forward_kinematics(pos))[:, -1, :]
+    return np.array([robot.tip(q) for q in pos]).reshape(-1, 3)
 
 
 def goal_statuses(scene: Scene, trajectory: Trajectory | None) -> list[GoalStatus | None]:
