@@ -64,6 +64,7 @@ def run_child(workload: str, cache: Path) -> dict[str, Any]:
             env=env,
             check=True,
             stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
         )
         wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
