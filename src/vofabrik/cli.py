@@ -210,11 +210,17 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from vofabrik import experiment
 
     out = Path(args.output) if args.output else None
-    runs = experiment.run(
-        out,
-        independent_check=not args.no_check,
-        progress=lambda m: print(m, file=sys.stderr, flush=True),
-    )
+    bars = _Bars.if_installed()
+    try:
+        runs = experiment.run(
+            out,
+            independent_check=not args.no_check,
+            progress=lambda m: print(m, file=sys.stderr, flush=True),
+            counter=bars,
+        )
+    finally:
+        if bars is not None:
+            bars.close()
     text = experiment.table(runs)
     print(text)
     if out is not None:
@@ -224,24 +230,65 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return EXIT_OK if ok else EXIT_FAILED
 
 
+class _Bars:
+    """One tqdm bar on stderr per phase of a long command; a phase's bar closes when the
+    next one starts."""
+
+    def __init__(self, tqdm) -> None:
+        self.tqdm = tqdm
+        self.bar = None
+
+    @classmethod
+    def if_installed(cls) -> _Bars | None:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return None
+        return cls(tqdm)
+
+    def __call__(self, what: str, unit: str):
+        self.close()
+        bar = self.tqdm(desc=what, unit=unit, file=sys.stderr, dynamic_ncols=True)
+        self.bar = bar
+
+        def advance(done: int, total: int | None) -> None:
+            if total is not None and bar.total != total:
+                bar.total = total
+            bar.update(done - bar.n)
+
+        return advance
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
 class MissingExtraError(VofabrikError):
-    """A command needs the optional ``viz`` extra, which is not installed."""
+    """A command needs the optional ``viz`` extra, which is not installed: ``module`` is the
+    missing module."""
+
+    def __init__(self, module: str) -> None:
+        from vofabrik.viz import INSTALL_HINT
+
+        self.module = module
+        super().__init__(
+            f"this command needs the viz extra ({module} is not installed): {INSTALL_HINT}"
+        )
 
 
 def _viz(module: str):
     """Import ``vofabrik.viz.<module>``, or raise :class:`MissingExtraError` with the fix."""
     import importlib
 
-    from vofabrik.viz import INSTALL_HINT, missing_extra
+    from vofabrik.viz import missing_extra
 
     try:
         return importlib.import_module(f"vofabrik.viz.{module}")
     except ImportError as exc:
         if not missing_extra(exc):
             raise
-        raise MissingExtraError(
-            f"this command needs the viz extra ({exc.name} is not installed): {INSTALL_HINT}"
-        ) from None
+        raise MissingExtraError(str(exc.name)) from None
 
 
 def _experiment_figures(out, runs) -> None:
@@ -250,7 +297,11 @@ def _experiment_figures(out, runs) -> None:
     try:
         report = _viz("report")
     except MissingExtraError as exc:
-        print(f"vofabrik: figures not written: {exc}", file=sys.stderr)
+        print(
+            f"vofabrik: figures not written: {exc.module} is not installed: "
+            'pip install "vofabrik[experiment]"',
+            file=sys.stderr,
+        )
         return
     for path in report.write_run_figures(
         out, [(f"cavity-{r.home}", cavity(r.home), r.trajectory) for r in runs]
@@ -489,9 +540,12 @@ def _version() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from vofabrik import jit
+
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args))
+        with jit.progress():  # one line on a terminal while kernels compile
+            return int(args.func(args))
     except (VofabrikError, OSError) as exc:  # OSError: e.g. an output file that cannot be written
         message = " ".join(str(exc).split())  # one line, always
         print(f"vofabrik: error: {message}", file=sys.stderr)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +30,8 @@ from vofabrik.trajectory import GoalStatus, Trajectory
 
 #: Default most configurations :func:`check` samples in one trajectory.
 MAX_SAMPLES = 1_000_000
+#: :func:`check` reports its progress after this many configurations.
+PROGRESS_EVERY = 256
 
 
 class ViolationKind(enum.Enum):
@@ -129,6 +132,10 @@ class _Obstacles:
         self.c = np.array(self.centres).reshape(-1, 3)
         self.r = np.array(self.radii)
         self.v = np.array([s[3] for s in self.shapes]).reshape(-1, 3)
+        #: each static shape's FCL placement, made once (None for a moving shape)
+        self.fixed = [
+            None if np.any(s[3] != 0.0) else coal.Transform3s(s[1], s[2]) for s in self.shapes
+        ]
 
     def _shapes(self, ob: Obstacle):
         coal = self.coal
@@ -337,6 +344,7 @@ def check(
     reach: float = 0.1,
     max_samples: int = MAX_SAMPLES,
     sensor: Sensor | None = None,
+    progress: Callable[[int, int | None], None] | None = None,
 ) -> CheckReport:
     """Check ``trajectory`` against ``scene`` independently of the solver.
 
@@ -362,6 +370,8 @@ def check(
             the same frame with the same SHA-256 of its points, and checks the step's motion,
             both ends included, against the frame's raw points (FCL spheres of the cloud's
             ``radius`` about each point, not our voxel spheres) besides the scene's obstacles.
+        progress: Called with the configurations checked so far and their total, every
+            :data:`PROGRESS_EVERY` of them and at the end.
     """
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
         raise InvalidInputError("resolution", resolution, "must be finite and > 0")
@@ -442,72 +452,88 @@ def check(
         if abs(int(frames[i]) - int(frames[k])) >= 2
         and frozenset((arm.link_of[i], arm.link_of[k])) not in allowed
     ]
+    link_geom = [arm.geom.geometryObjects[k].geometry for k in arm.objects]
+    link_name = [
+        arm.model.frames[arm.geom.geometryObjects[k].parentFrame].name for k in arm.objects
+    ]
+    pair_i = np.array([i for i, _ in pairs], dtype=np.int64)
+    pair_k = np.array([k for _, k in pairs], dtype=np.int64)
     req = coal.DistanceRequest()
+    result = coal.DistanceResult()  # one result, cleared before each query
+
+    def distance(g1: Any, tf1: Any, g2: Any, tf2: Any) -> float:
+        result.clear()
+        return float(coal.distance(g1, tf1, g2, tf2, req, result))
+
     state: dict[str, Any] = {"queries": 0, "obs": np.inf, "self": np.inf, "samples": 0}
 
     def sample(q: np.ndarray, t: float, at: float, sets: list[_Obstacles]) -> None:
         arm.set(q)
         place = arm.placements()
         state["samples"] += 1
+        if progress is not None and state["samples"] % PROGRESS_EVERY == 0:
+            progress(state["samples"], int(total))
+        tfs: list[Any] = [None] * len(place)  # the links' FCL placements, made when first asked
         for obs in sets:
-            obstacle_distances(place, obs, t, at)
-        self_distances(place, at)
+            obstacle_distances(place, tfs, obs, t, at)
+        self_distances(place, tfs, at)
 
-    def obstacle_distances(place: list, obs: _Obstacles, t: float, at: float) -> None:
+    def link_tf(place: list, tfs: list, i: int) -> Any:
+        if tfs[i] is None:
+            tfs[i] = coal.Transform3s(*place[i])
+        return tfs[i]
+
+    def obstacle_distances(place: list, tfs: list, obs: _Obstacles, t: float, at: float) -> None:
+        if not len(obs.r):
+            return
         centres = obs.c + t * obs.v
-        for gi, (R, p) in enumerate(place):
-            g = arm.geom.geometryObjects[arm.objects[gi]].geometry
-            if len(centres):
-                gap = np.linalg.norm(centres - p, axis=1) - obs.r - bounds[gi]
-                near = np.flatnonzero(gap < scene.margin + reach)
-            else:
-                near = np.zeros(0, dtype=np.int64)
-            for si in near:
-                shape, Ro, po, _, owner = obs.shapes[si]
-                d = coal.distance(
-                    g,
-                    coal.Transform3s(R, p),
-                    shape,
-                    coal.Transform3s(Ro, po + t * obs.v[si]),
-                    req,
-                    coal.DistanceResult(),
+        ends = np.array([p for _, p in place]).reshape(-1, 3)
+        # every link's bounding sphere against every obstacle's at once; FCL for the close pairs
+        d = centres[None, :, :] - ends[:, None, :]
+        gap = np.sqrt(np.add.reduce(d * d, axis=2)) - obs.r[None, :] - bounds[:, None]
+        links, shapes = np.nonzero(gap < scene.margin + reach)
+        lowest = np.inf
+        for gi, si in zip(links.tolist(), shapes.tolist()):
+            shape, Ro, po, _, owner = obs.shapes[si]
+            tf = obs.fixed[si]
+            if tf is None:
+                tf = coal.Transform3s(Ro, po + t * obs.v[si])
+            dist = distance(link_geom[gi], link_tf(place, tfs, gi), shape, tf)
+            lowest = min(lowest, dist)
+            if dist < scene.margin:
+                add(
+                    ViolationKind.COLLISION,
+                    at,
+                    f"{link_name[gi]} to {obs.label}[{owner}]: {dist:.5f} m < margin "
+                    f"{scene.margin} m",
                 )
-                state["queries"] += 1
-                state["obs"] = min(state["obs"], d)
-                if d < scene.margin:
-                    link = arm.model.frames[
-                        arm.geom.geometryObjects[arm.objects[gi]].parentFrame
-                    ].name
-                    add(
-                        ViolationKind.COLLISION,
-                        at,
-                        f"{link} to {obs.label}[{owner}]: {d:.5f} m < margin {scene.margin} m",
-                    )
+        state["queries"] += len(links)
+        state["obs"] = min(state["obs"], lowest)
 
-    def self_distances(place: list, at: float) -> None:
-        for i, k in pairs:
-            (Ri, pi), (Rk, pk) = place[i], place[k]
-            if np.linalg.norm(pi - pk) - bounds[i] - bounds[k] > scene.margin + reach:
-                continue
-            gi_ = arm.geom.geometryObjects[arm.objects[i]].geometry
-            gk_ = arm.geom.geometryObjects[arm.objects[k]].geometry
-            d = coal.distance(
-                gi_,
-                coal.Transform3s(Ri, pi),
-                gk_,
-                coal.Transform3s(Rk, pk),
-                req,
-                coal.DistanceResult(),
+    def self_distances(place: list, tfs: list, at: float) -> None:
+        if not len(pairs):
+            return
+        ends = np.array([p for _, p in place]).reshape(-1, 3)
+        # the pairs' bounding spheres at once; FCL for those that can come within the margin
+        d = ends[pair_i] - ends[pair_k]
+        gap = np.sqrt(np.add.reduce(d * d, axis=1)) - bounds[pair_i] - bounds[pair_k]
+        close = np.flatnonzero(gap <= scene.margin + reach).tolist()
+        lowest = np.inf
+        for n in close:
+            i, k = pairs[n]
+            dist = distance(
+                link_geom[i], link_tf(place, tfs, i), link_geom[k], link_tf(place, tfs, k)
             )
-            state["queries"] += 1
-            state["self"] = min(state["self"], d)
-            if d < scene.margin:
+            lowest = min(lowest, dist)
+            if dist < scene.margin:
                 add(
                     ViolationKind.SELF_COLLISION,
                     at,
                     f"links {arm.link_of[i]!r} and "
-                    f"{arm.link_of[k]!r}: {d:.5f} m < margin {scene.margin} m",
+                    f"{arm.link_of[k]!r}: {dist:.5f} m < margin {scene.margin} m",
                 )
+        state["queries"] += len(close)
+        state["self"] = min(state["self"], lowest)
 
     def lever(q: np.ndarray) -> np.ndarray:
         arm.set(q)
@@ -556,6 +582,8 @@ def check(
             u = s / n_sub
             sample(Q[k] + u * (Q[k + 1] - Q[k]), T[k] + u * (T[k + 1] - T[k]), k + u, within)
 
+    if progress is not None:
+        progress(state["samples"], int(total))
     reached = []
     tips_a = np.array(tips)
     cursor = 0
