@@ -1,9 +1,10 @@
 """The differential-IK planning step: solve, check the motion, retry or shorten.
 
 A :class:`DiffStepper` makes one planning step with :func:`vofabrik.diffik.step.solve_step`
-towards a tip target and accepts it only if the planner's exact motion check passes. When the
-check fails it solves again with more clearance (:attr:`DiffIKSettings.retries`), then tries
-the motion shortened to a half and a quarter. It never returns an unchecked configuration.
+towards a tip target and accepts it only if the tip moved no more than the scene's speed allows
+and the planner's exact motion check passes. When the check fails it solves again with more
+clearance (:attr:`DiffIKSettings.retries`), then tries the motion shortened to a half and a
+quarter. It never returns an unchecked configuration.
 """
 
 from __future__ import annotations
@@ -29,6 +30,11 @@ class StepRun(Protocol):
 
     robot: Robot
     rate: np.ndarray
+    #: The most the tip may move in one step [m] (the scene's speed times the step, plus its
+    #: tolerance).
+    tip_step: float
+
+    def tip(self, q: np.ndarray) -> np.ndarray: ...
 
     def step_near(self, q: np.ndarray, t: float) -> np.ndarray: ...
 
@@ -110,6 +116,7 @@ class DiffStepper:
         run = self.run
         near = run.step_near(q, t)
         obs_c, obs_r = run.obstacles(near, t)
+        tip = run.tip(q)
         iters = 0
         q_new = q
         resid = 0.0
@@ -118,12 +125,21 @@ class DiffStepper:
             iters += int(it)
             if np.array_equal(q_new, q):
                 return None
+            if not self._tip_within(tip, q_new):
+                break  # the linearisation let the tip outrun the scene's speed: shorten
             ok, clear, sub = run.motion(q, q_new, t, near)
             if ok:
                 return DiffStep(q_new, iters, float(resid), clear, sub, False)
         for share in SHORTER:
             q_short = q + share * (q_new - q)
+            if not self._tip_within(tip, q_short):
+                continue
             ok, clear, sub = run.motion(q, q_short, t, near)
             if ok:
                 return DiffStep(q_short, iters, float(resid), clear, sub, True)
         return None
+
+    def _tip_within(self, tip: np.ndarray, q: np.ndarray) -> bool:
+        """Whether the tip at ``q`` is within the step's reach of ``tip``."""
+        d = self.run.tip(q) - tip
+        return float(np.sqrt(d @ d)) <= self.run.tip_step
