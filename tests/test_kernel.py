@@ -85,12 +85,30 @@ def _has_array(ty: types.Type) -> bool:
     return False
 
 
+def _load_cached(d: CPUDispatcher) -> None:
+    """Load into ``d`` each of its compilations that numba's cache holds for this machine.
+
+    A kernel that only other kernels call has none in a process whose callers came from the
+    cache (their code holds its code), so without this the test below saw the kernels only
+    when the run compiled them, in a fresh cache: it failed on every later run."""
+    try:
+        index = d._cache._cache_file._load_index()
+        magic = d.targetctx.codegen().magic_tuple()
+    except AttributeError:  # no cache for this function
+        return
+    for sig, key_magic, _ in index:
+        if key_magic == magic and tuple(sig) not in d.overloads:
+            d.compile(tuple(sig))  # from the cache: the index holds it
+
+
 @pytest.mark.skipif(not kernel.UNCOUNTED, reason="this numba compiles every kernel counted")
 def test_no_kernel_returns_an_array() -> None:
     _short_run()  # compiles (or loads) the planner's kernels
     scene = vofabrik.load_scene("cavity-extended")
     vofabrik.solve_ik_batch(scene.robot, np.array([[2.2, 0.0, 0.0], [2.3, 0.1, 0.0]]), scene=scene)
     kernels = _kernels()
+    for _, d in kernels:
+        _load_cached(d)
     compiled = [(name, d) for name, d in kernels if d.overloads]
     assert {"vofabrik.vo._forward_pass", "vofabrik.vo._iterate"} <= {n for n, _ in compiled}
     for name, d in compiled:
