@@ -222,3 +222,27 @@ def test_the_vo_fabrik_solver_alone_makes_only_vo_fabrik_steps():
     assert {s.solver for s in traj.steps} == {"vo-fabrik"}
     assert "search" not in traj.meta
     assert StepStatus.SEARCHED not in {s.status for s in traj.steps}
+
+
+def test_the_stall_searches_keep_to_their_budgets():
+    """Goals behind a wall beside the arm, wider than its reach: the local steps stall at each,
+    a search runs for each until the plan's budget is spent, and none finds a way (there is
+    none)."""
+    arm = robots.snake(12, link_length=0.1, link_radius=0.025, limit=1.0)
+    xs, zs = np.arange(-0.6, 1.41, 0.08), np.arange(-0.6, 0.61, 0.08)
+    wall = tuple(Sphere((x, 0.4, z), 0.06) for x in xs for z in zs)
+    goals = np.array([[0.5, 0.6, 0.0], [0.4, 0.6, 0.1], [0.6, 0.6, -0.1]])
+    scene = Scene(arm, np.zeros(12), goals, wall, max_steps=300)
+    settings = SearchSettings(steps=20, plan_steps=30)
+    traj = vofabrik.plan(scene, search=settings)
+    searches = traj.meta["search"]
+    assert [g.status.value for g in traj.goals] == ["blocked"] * 3
+    assert all(not s["found"] and s["steps_solved"] <= 20 for s in searches)
+    assert sum(s["steps_solved"] for s in searches) <= 30
+    assert len(searches) == 2  # the second spends what the first left; none for the third
+    again = vofabrik.plan(scene, search=settings)
+    untimed = [{k: v for k, v in s.items() if k != "compute_time"} for s in searches]
+    assert [{k: v for k, v in s.items() if k != "compute_time"} for s in again.meta["search"]] == (
+        untimed
+    )
+    np.testing.assert_array_equal(again.positions, traj.positions)

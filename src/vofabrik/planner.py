@@ -1476,6 +1476,7 @@ def plan(
     tip_paths: list[dict] = []
     bridges: list[dict] = []
     searches: list[dict] = []
+    search_left = search_cfg.plan_steps if search_cfg is not None else 0
     run = _OrientedRun(scene, resolution) if scene.orientations else _Run(scene, resolution)
     stepper = _Stepper(run, solver, diffik)
     sensor = sensor if sensor is not None else scene.sensor
@@ -1558,6 +1559,7 @@ def plan(
                     and not searched
                     and detour is None
                     and search_cfg is not None
+                    and search_left > 0
                     and stepper.diff is not None
                     and len(run.scene_arr.moving) == 0
                     and sensing is None
@@ -1565,8 +1567,11 @@ def plan(
                     searched = True
                     t0 = jit.clock()
                     step_len = scene.max_speed * scene.time_step
-                    searcher = Search(stepper.diff, run.tip, step_len, scene.tolerance, search_cfg)
+                    searcher = Search(
+                        stepper.diff, run.tip, step_len, scene.tolerance, search_cfg, search_left
+                    )
                     sres = searcher.run(q, goal, t)
+                    search_left -= sres.solved
                     elapsed = jit.clock() - t0
                     searches.append(
                         {"goal": gi, "time": t, "found": sres.found, "steps_solved": sres.solved,

@@ -26,6 +26,7 @@ class SearchSettings:
 
     Attributes:
         steps: Most steps solved in one search (edges tried, whether kept or not).
+        plan_steps: Most steps solved by all the searches of one plan together.
         extend: Steps of one extension towards a sample.
         greedy: Most steps of one greedy try of the goal.
         grow: How far the sampling box reaches beyond the tip and the goal [m].
@@ -33,7 +34,8 @@ class SearchSettings:
         seed: Seed of the sample generator.
     """
 
-    steps: int = 400
+    steps: int = 150
+    plan_steps: int = 300
     extend: int = 6
     greedy: int = 30
     grow: float = 0.3
@@ -41,7 +43,7 @@ class SearchSettings:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("steps", "extend", "greedy"):
+        for name in ("steps", "plan_steps", "extend", "greedy"):
             v = getattr(self, name)
             if not (isinstance(v, int) and not isinstance(v, bool) and v > 0):
                 raise InvalidInputError(name, v, "must be a positive integer")
@@ -110,12 +112,15 @@ class Search:
         step_length: float,
         tolerance: float,
         settings: SearchSettings | None = None,
+        budget: int | None = None,
     ) -> None:
         self.stepper = stepper
         self.tip_of = tip_of
         self.step_length = step_length
         self.tolerance = tolerance
         self.settings = settings if settings is not None else SearchSettings()
+        #: steps this search may solve: its own budget, or what is left of the plan's
+        self.budget = self.settings.steps if budget is None else min(budget, self.settings.steps)
         self.solved = 0
 
     def _towards(self, q: np.ndarray, target: np.ndarray, t: float) -> DiffStep | None:
@@ -133,7 +138,7 @@ class Search:
         added = []
         gains: list[float] = []
         for _ in range(count):
-            if self.solved >= self.settings.steps:
+            if self.solved >= self.budget:
                 break
             before = float(np.linalg.norm(target - tree.tips[node]))
             found = self._towards(tree.q[node], target, t)
@@ -155,7 +160,7 @@ class Search:
         added = []
         hold = tree.tips[node]
         for _ in range(count):
-            if self.solved >= self.settings.steps:
+            if self.solved >= self.budget:
                 break
             self.solved += 1
             found = self.stepper.step(tree.q[node], hold, t, relax=True)
@@ -172,7 +177,7 @@ class Search:
         tree = _Tree(q, tip0)
         lo = np.minimum(tip0, goal) - s.grow
         hi = np.maximum(tip0, goal) + s.grow
-        while self.solved < s.steps:
+        while self.solved < self.budget:
             sample = lo + rng.random(3) * (hi - lo)
             grown = self._run(tree, tree.nearest(sample), sample, s.extend, t, goal=False)
             if not grown:
