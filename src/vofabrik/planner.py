@@ -945,13 +945,14 @@ class _Stepper:
         dist = _norm(goal - tip)
         want = min(run.scene.max_speed * run.ts, dist)
         target = tip + (goal - tip) * (want / dist) if dist > 0 else tip
+        near = run.step_near(q, t)
         if TIP_VO and dist > 0:
             # the tip's truncated VO: the first candidate velocity that keeps the berth, which
             # steers the tip round a sphere on its line instead of into its front
-            head = run.velocities(tip, goal, t, run.step_near(q, t), first=True)
+            head = run.velocities(tip, goal, t, near, first=True)
             if len(head):
                 target = tip + head[0] * run.ts
-        found = self.diff.step(q, target, t)
+        found = self.diff.step(q, target, t, near=near)
         best = None
         if found is not None:
             new_tip = run.tip(found.q)

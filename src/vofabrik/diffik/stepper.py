@@ -107,14 +107,21 @@ class DiffStepper:
         )  # fmt: skip
 
     def step(
-        self, q: np.ndarray, target: np.ndarray, t: float, relax: bool = False
+        self,
+        q: np.ndarray,
+        target: np.ndarray,
+        t: float,
+        relax: bool = False,
+        near: np.ndarray | None = None,
     ) -> DiffStep | None:
         """A checked step from ``q`` at time ``t`` towards tip ``target``, or None.
 
         ``relax``: pull the joints harder towards their rest angles (:data:`RELAX_POSTURE`) and
-        run every linearisation (a step that unwinds the arm behind a tip held in place)."""
+        run every linearisation (a step that unwinds the arm behind a tip held in place).
+        ``near``: the run's ``step_near(q, t)``, when the caller has it already."""
         run = self.run
-        near = run.step_near(q, t)
+        if near is None:
+            near = run.step_near(q, t)
         obs_c, obs_r = run.obstacles(near, t)
         tip = run.tip(q)
         iters = 0
