@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from vofabrik.diffik import qp
+from vofabrik.geometry.distance import segment_params
 from vofabrik.robot import kinematics
 
 #: Parameter vector layout of :func:`solve_step` (``params``).
@@ -41,33 +42,18 @@ def _closest_on_segment(
 
 
 @njit(cache=True, inline="always")
-def _closest_segments(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray):
-    """Parameters ``(s, t)`` of the closest points of two segments (Ericson 5.1.9)."""
-    u0, u1, u2 = q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]
-    v0, v1, v2 = q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2]
-    r0, r1, r2 = p1[0] - p2[0], p1[1] - p2[1], p1[2] - p2[2]
-    a = u0 * u0 + u1 * u1 + u2 * u2
-    e = v0 * v0 + v1 * v1 + v2 * v2
-    f = v0 * r0 + v1 * r1 + v2 * r2
-    eps = 1e-18
-    if a <= eps and e <= eps:
-        return 0.0, 0.0
-    if a <= eps:
-        return 0.0, min(1.0, max(0.0, f / e))
-    c = u0 * r0 + u1 * r1 + u2 * r2
-    if e <= eps:
-        return min(1.0, max(0.0, -c / a)), 0.0
-    b = u0 * v0 + u1 * v1 + u2 * v2
-    den = a * e - b * b
-    s = min(1.0, max(0.0, (b * f - c * e) / den)) if den > eps * a * e else 0.0
-    t = (b * s + f) / e
-    if t < 0.0:
-        t = 0.0
-        s = min(1.0, max(0.0, -c / a))
-    elif t > 1.0:
-        t = 1.0
-        s = min(1.0, max(0.0, (b - c) / a))
-    return s, t
+def _row(g, m, lo, hi, x0, x1, x2, n0, n1, n2, pts, ax) -> None:
+    """Row ``m`` of ``g``: ``−n · (a_j × (x − p_j))`` for joints ``lo ≤ j < hi``, 0 elsewhere
+    (the rate at which joint ``j`` closes the pair, written ``a_j · ((x − p_j) × n)``)."""
+    for j in range(g.shape[1]):
+        if lo <= j < hi:
+            w0, w1, w2 = x0 - pts[j, 0], x1 - pts[j, 1], x2 - pts[j, 2]
+            c0 = w1 * n2 - w2 * n1
+            c1 = w2 * n0 - w0 * n2
+            c2 = w0 * n1 - w1 * n0
+            g[m, j] = -(ax[j, 0] * c0 + ax[j, 1] * c1 + ax[j, 2] * c2)
+        else:
+            g[m, j] = 0.0
 
 
 @njit(cache=True)
@@ -115,22 +101,12 @@ def _rows(
             d = dd - cap_r[i] - obs_r[s]
             if d >= detect or dd <= 1e-12 or m >= cap:
                 continue
-            n0, n1, n2 = v0 / dd, v1 / dd, v2 / dd
-            for j in range(n):
-                if j < k:
-                    # n · (a_j × (x − p_j)) = a_j · ((x − p_j) × n)
-                    w0, w1, w2 = x0 - pts[j, 0], x1 - pts[j, 1], x2 - pts[j, 2]
-                    c0 = w1 * n2 - w2 * n1
-                    c1 = w2 * n0 - w0 * n2
-                    c2 = w0 * n1 - w1 * n0
-                    g[m, j] = -(ax[j, 0] * c0 + ax[j, 1] * c1 + ax[j, 2] * c2)
-                else:
-                    g[m, j] = 0.0
+            _row(g, m, 0, k, x0, x1, x2, v0 / dd, v1 / dd, v2 / dd, pts, ax)
             h[m] = gain * (d - dmin)
             m += 1
     for p in range(pairs.shape[0]):
         i, k2 = pairs[p, 0], pairs[p, 1]
-        s, t = _closest_segments(wa[i], wb[i], wa[k2], wb[k2])
+        s, t = segment_params(wa[i], wb[i], wa[k2], wb[k2])
         y0 = wa[i, 0] + s * (wb[i, 0] - wa[i, 0])
         y1 = wa[i, 1] + s * (wb[i, 1] - wa[i, 1])
         y2 = wa[i, 2] + s * (wb[i, 2] - wa[i, 2])
@@ -148,15 +124,7 @@ def _rows(
             n0, n1, n2 = -n0, -n1, -n2
             z0, z1, z2 = y0, y1, y2
         # joints below the inner frame move both points alike: only lo_f .. hi_f-1 count
-        for j in range(n):
-            if lo_f <= j < hi_f:
-                w0, w1, w2 = z0 - pts[j, 0], z1 - pts[j, 1], z2 - pts[j, 2]
-                c0 = w1 * n2 - w2 * n1
-                c1 = w2 * n0 - w0 * n2
-                c2 = w0 * n1 - w1 * n0
-                g[m, j] = -(ax[j, 0] * c0 + ax[j, 1] * c1 + ax[j, 2] * c2)
-            else:
-                g[m, j] = 0.0
+        _row(g, m, lo_f, hi_f, z0, z1, z2, n0, n1, n2, pts, ax)
         h[m] = gain * (d - dmin)
         m += 1
     return m

@@ -21,11 +21,12 @@ def point_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 
 @njit(cache=True, inline="always")
-def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
-    """Distance between segments ``p1``-``q1`` and ``p2``-``q2`` (all ``(3,)``) [m].
+def segment_params(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray):
+    """Parameters ``(s, t)`` in [0, 1] of the closest points ``p1 + s (q1 − p1)`` and
+    ``p2 + t (q2 − p2)`` of two segments (all ``(3,)``).
 
-    Closest points by the clamped parametric method (Ericson, *Real-Time Collision Detection*,
-    5.1.9), with degenerate (point) segments handled; scalar arithmetic, no temporaries.
+    The clamped parametric method (Ericson, *Real-Time Collision Detection*, 5.1.9), with
+    degenerate (point) segments handled; scalar arithmetic, no temporaries.
     """
     u0, u1, u2 = q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]
     v0, v1, v2 = q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2]
@@ -35,26 +36,33 @@ def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarr
     f = v0 * r0 + v1 * r1 + v2 * r2
     eps = 1e-18
     if a <= eps and e <= eps:
-        return np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        return 0.0, 0.0
     if a <= eps:
-        s = 0.0
-        t = min(1.0, max(0.0, f / e))
-    else:
-        c = u0 * r0 + u1 * r1 + u2 * r2
-        if e <= eps:
-            t = 0.0
-            s = min(1.0, max(0.0, -c / a))
-        else:
-            b = u0 * v0 + u1 * v1 + u2 * v2
-            den = a * e - b * b
-            s = min(1.0, max(0.0, (b * f - c * e) / den)) if den > eps * a * e else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                t = 0.0
-                s = min(1.0, max(0.0, -c / a))
-            elif t > 1.0:
-                t = 1.0
-                s = min(1.0, max(0.0, (b - c) / a))
+        return 0.0, min(1.0, max(0.0, f / e))
+    c = u0 * r0 + u1 * r1 + u2 * r2
+    if e <= eps:
+        return min(1.0, max(0.0, -c / a)), 0.0
+    b = u0 * v0 + u1 * v1 + u2 * v2
+    den = a * e - b * b
+    s = min(1.0, max(0.0, (b * f - c * e) / den)) if den > eps * a * e else 0.0
+    t = (b * s + f) / e
+    if t < 0.0:
+        t = 0.0
+        s = min(1.0, max(0.0, -c / a))
+    elif t > 1.0:
+        t = 1.0
+        s = min(1.0, max(0.0, (b - c) / a))
+    return s, t
+
+
+@njit(cache=True, inline="always")
+def segment_segment(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> float:
+    """Distance between segments ``p1``-``q1`` and ``p2``-``q2`` (all ``(3,)``) [m], at the
+    closest points of :func:`segment_params`."""
+    s, t = segment_params(p1, q1, p2, q2)
+    u0, u1, u2 = q1[0] - p1[0], q1[1] - p1[1], q1[2] - p1[2]
+    v0, v1, v2 = q2[0] - p2[0], q2[1] - p2[1], q2[2] - p2[2]
+    r0, r1, r2 = p1[0] - p2[0], p1[1] - p2[1], p1[2] - p2[2]
     x0 = r0 + u0 * s - v0 * t
     x1 = r1 + u1 * s - v1 * t
     x2 = r2 + u2 * s - v2 * t
