@@ -2,8 +2,9 @@
 
 ``python3 benchmarks/step_hash.py [scene] [--runs N] [--solver S] [--fallback F]`` plans the
 scene N times (numba one thread, after a warm-up run; ``--solver vo-fabrik --fallback bridge``
-for VO-FABRIK's runs of the built-in scenes as earlier versions made them) and prints the median, p95 and mean step time and a hash of the
-positions and of every step's status, clearance, residual and sub-steps. Two versions of the
+for VO-FABRIK's runs of the built-in scenes as earlier versions made them) and prints the
+median, p95 and mean step time and a hash of the positions and of every step's status,
+clearance, residual and sub-steps. Two versions of the
 code that plan the same trajectory print the same hash; run them in alternating processes to
 compare their times (this machine's speed drifts over minutes).
 """
@@ -17,7 +18,6 @@ import numba
 import numpy as np
 
 import vofabrik
-
 
 #: Steps whose compute time is a whole fallback's or search's, not a step's.
 WHOLE = ("bridged", "searched")
