@@ -526,6 +526,25 @@ def test_benchmark_smoke(tmp_path: Path):
     assert data["cases"][0]["scene_spheres"] > 0 == data["cases"][1]["scene_spheres"]
 
 
+def test_default_planner_reaches_through_a_noisy_cloud_only_cavity():
+    """With only a fresh noisy cloud each step (no modelled wall), the default planner keeps a
+    berth that the next frame's cover does not cross, and reaches the first goal."""
+    import sys
+    from dataclasses import replace
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    import sensed  # type: ignore[import-not-found]
+
+    scene = vofabrik.load_scene("cavity-extended")
+    scene = replace(scene, obstacles=(), goals=scene.goals[:1])
+    fused, _ = sensed.cloud_only_frames(int(sensed.RATE * scene.time_step * scene.max_steps) + 1)
+    sensor = Sensor.from_frames(fused, voxel=sensed.VOXEL)
+    tr = vofabrik.plan(scene, sensor=sensor)
+    assert tr.goals[0].status is GoalStatus.REACHED, tr.goals[0].reason
+    report = vofabrik.check(scene, tr, sensor=sensor)
+    assert report.ok, report.summary()
+
+
 def test_check_of_a_start_only_trajectory_uses_the_first_frame():
     from vofabrik.fcl_check import ViolationKind
 

@@ -119,6 +119,9 @@ SOLVERS = ("auto", "diffik", "vo-fabrik")
 ACCEPT = 0.5
 #: Whether a differential-IK step aims where the tip's truncated VO points (else straight).
 TIP_VO = True
+#: With a sensor, the differential-IK step's extra berth as a share of the voxel side: a fresh
+#: frame's cover can shift by up to a voxel where a point crosses a cell boundary.
+SENSED_BERTH = 0.3
 #: Steps without 1 mm of progress after which the stall search runs (once per goal).
 SEARCH_AFTER = 8
 
@@ -920,11 +923,18 @@ class _Stepper:
     Each step's record names the solver that made it.
     """
 
-    def __init__(self, run: _Run, solver: str, settings: DiffIKSettings | None = None) -> None:
+    def __init__(
+        self,
+        run: _Run,
+        solver: str,
+        settings: DiffIKSettings | None = None,
+        sensor: Sensor | None = None,
+    ) -> None:
         self.run = run
         self.solver = solver
         use_diff = solver != "vo-fabrik"
-        self.diff = DiffStepper(run, run.scene.margin, settings) if use_diff else None
+        berth = run.scene.margin + (SENSED_BERTH * sensor.voxel if sensor is not None else 0.0)
+        self.diff = DiffStepper(run, berth, settings) if use_diff else None
         #: the last held differential-IK step of a static scene: (arrays, key, clearance, subs)
         self._held: tuple[_Arrays, bytes, float, int] | None = None
 
@@ -977,9 +987,12 @@ class _Stepper:
         if not static:
             out = run.step(q, goal, t)
             return None if out is None else (*out, "vo-fabrik")
-        ok, clear, sub = run.motion(q, q, t, run.step_near(q, t))
+        ok, clear, sub = run.motion(q, q, t, near)
         if not ok:
-            return None
+            # holding is unsafe (a sensor's new frame came closer than the check allows): the
+            # VO-FABRIK step's fall-backs look for any safe move
+            out = run.step(q, goal, t)
+            return None if out is None else (*out, "vo-fabrik")
         self._held = (run.arr, key, clear, sub)
         return q.copy(), StepStatus.HELD, 0, 0.0, clear, sub, "diffik"
 
@@ -1479,8 +1492,8 @@ def plan(
     searches: list[dict] = []
     search_left = search_cfg.plan_steps if search_cfg is not None else 0
     run = _OrientedRun(scene, resolution) if scene.orientations else _Run(scene, resolution)
-    stepper = _Stepper(run, solver, diffik)
     sensor = sensor if sensor is not None else scene.sensor
+    stepper = _Stepper(run, solver, diffik, sensor)
     sensing = _Sensing(run, sensor) if sensor is not None else None
     if sensing is not None:
         sensing.update(0.0)
