@@ -23,6 +23,10 @@ SHORTER = (0.5, 0.25)
 #: The rest pull of a relaxing step (:meth:`DiffStepper.step`'s ``relax``): a share of the way
 #: to the rest angles per linearisation, while the tip holds its place.
 RELAX_POSTURE = 0.3
+#: Linearisations of a relaxing step: at :data:`RELAX_POSTURE` a share each, five bring the
+#: joints about 83 % of the way to rest (within the speed bounds), at a quarter of the cost of
+#: a full solve's twenty.
+RELAX_ITERS = 5
 
 
 class StepRun(Protocol):
@@ -91,8 +95,9 @@ class DiffStepper:
         self._params = [s.params(margin)] + [s.params(margin, e) for e in s.retries]
         relaxed = replace(s, posture=RELAX_POSTURE)
         self._relax = [relaxed.params(margin)] + [relaxed.params(margin, e) for e in s.retries]
-        for p in self._relax:  # every linearisation runs: the tip is at its target already
+        for p in self._relax:  # all RELAX_ITERS run: the tip is at its target already
             p[kernel.TOL] = -1.0
+            p[kernel.ITERS] = RELAX_ITERS
             p[kernel.GAIN_MIN] = -np.inf
 
     def solve(self, q: np.ndarray, target: np.ndarray, obs_c, obs_r, k: int = 0, relax=False):
@@ -117,7 +122,8 @@ class DiffStepper:
         """A checked step from ``q`` at time ``t`` towards tip ``target``, or None.
 
         ``relax``: pull the joints harder towards their rest angles (:data:`RELAX_POSTURE`) and
-        run every linearisation (a step that unwinds the arm behind a tip held in place).
+        run all :data:`RELAX_ITERS` linearisations (a step that unwinds the arm behind a tip
+        held in place).
         ``near``: the run's ``step_near(q, t)``, when the caller has it already."""
         run = self.run
         if near is None:
