@@ -35,8 +35,10 @@ from typing import Any
 import numpy as np
 
 import vofabrik
-from vofabrik import fabrik, jit, safety
+from vofabrik._jit import jit
+from vofabrik.ik import fabrik
 from vofabrik.robot.model import Robot
+from vofabrik.safety import configuration as safety
 from vofabrik.scene.scene import Scene
 from vofabrik.trajectory import Trajectory
 

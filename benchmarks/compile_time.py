@@ -6,7 +6,7 @@ the workload reaches, then once more in a fresh process with that cache (the war
 Workloads: ``plan`` (``vofabrik.plan`` of ``cavity-extended``) and ``experiment`` (``vofabrik
 experiment``, the README's first command after the install: both plans, the FCL checks, Table 1,
 the figures). For each run: the process's wall and CPU time (its own and its children's), the
-time in numba's compiler (:func:`vofabrik.jit.seconds`: compiling, and loading from the cache),
+time in numba's compiler (:func:`vofabrik._jit.jit.seconds`: compiling, and loading from the cache),
 the kernels compiled; for the fresh runs, the ten kernels with the largest own compile time
 (a kernel's time less that of the kernels compiled inside it). Writes
 ``benchmarks/results/compile.json`` and the "First run" section of ``docs/benchmarks.md``.

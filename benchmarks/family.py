@@ -42,7 +42,7 @@ from peers.mink_peer import Mink  # noqa: E402
 from peers.placo_peer import Placo  # noqa: E402
 
 import vofabrik  # noqa: E402
-from vofabrik.fcl_check import ViolationKind  # noqa: E402
+from vofabrik.safety.fcl import ViolationKind  # noqa: E402
 from vofabrik.scene.scene import Scene  # noqa: E402
 from vofabrik.trajectory import StepStatus, Trajectory  # noqa: E402
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vofabrik.fcl_check import ViolationKind
+from vofabrik.safety.fcl import ViolationKind
 from vofabrik.scene.generate import Snake, cavity_scene, write_scene
 from vofabrik.scene.scene import Scene
 from vofabrik.trajectory import Trajectory

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 import vofabrik
-from vofabrik.fcl_check import CheckReport, ViolationKind
+from vofabrik.safety.fcl import CheckReport, ViolationKind
 from vofabrik.scene.scene import Scene
 from vofabrik.trajectory import Trajectory
 

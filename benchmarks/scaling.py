@@ -38,7 +38,8 @@ import numba
 import numpy as np
 
 import vofabrik
-from vofabrik import planner, safety
+from vofabrik.planning.settings import NEAR
+from vofabrik.safety import configuration as safety
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_common import (
@@ -143,7 +144,7 @@ def near_counts(scene: vofabrik.Scene, positions: np.ndarray) -> np.ndarray:
             s.velocities,
             0.0,
             0.0,
-            planner.NEAR,
+            NEAR,
         )
         out.append(len(idx))
     return np.array(out)
@@ -242,7 +243,7 @@ def markdown(out: dict[str, Any], images: list[str]) -> str:
         "aside and up from the tip, a 5 cm sphere 0.15 m beyond the goal and four 8 cm "
         f"spheres beside the arm; at most {out['settings']['snake_steps']} steps, "
         f"{out['settings']['repeats']} runs pooled. Spheres near the arm: within the planner's "
-        f"`NEAR` ({planner.NEAR} m) of it, median over the trajectory's configurations.",
+        f"`NEAR` ({NEAR} m) of it, median over the trajectory's configurations.",
         "",
         "| joints | arm length [m] | steps | goal | spheres near the arm | median step [ms] "
         "| p95 [ms] | mean [ms] | median per joint [µs] |",
@@ -368,7 +369,7 @@ def main(argv: list[str] | None = None) -> int:
             "link_length": LINK,
             "link_radius": RADIUS,
             "point_radius": POINT_RADIUS,
-            "near": planner.NEAR,
+            "near": NEAR,
             "seed": SEED,
         },
         "joints": rows_j,

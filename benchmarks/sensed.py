@@ -202,7 +202,7 @@ def placements() -> str:
     straight path (``--placements``): which runs reach the goal and whether each passes the FCL
     check against its frames (needs ``vofabrik[check]``); each run planned without and with the
     global fallback (``fallback=True``: an RRT tip path when the steps stall)."""
-    from vofabrik.fcl_check import ViolationKind
+    from vofabrik.safety.fcl import ViolationKind
 
     rng = np.random.default_rng(7)
     u = rng.normal(size=(40, 3))

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import vofabrik
-from vofabrik import fabrik, safety
+from vofabrik.ik import fabrik
+from vofabrik.safety import configuration as safety
 from vofabrik.scene import Box, Scene, Sphere
 from vofabrik.trajectory import GoalStatus
 
@@ -252,13 +253,14 @@ def test_planner_is_deterministic(arm):
 
 
 def test_tip_berth_scales_with_the_last_link():
-    from vofabrik.planner import BERTH, _Run
+    from vofabrik.planning.run import Run
+    from vofabrik.planning.settings import BERTH
 
     for name, last in (("panda", 0.107), ("six_axis", 0.072)):
         arm = getattr(vofabrik.robots, name)()
-        run = _Run(Scene(arm, arm.home("ready"), [[0.3, 0.2, 0.5]]), 0.002)
+        run = Run(Scene(arm, arm.home("ready"), [[0.3, 0.2, 0.5]]), 0.002)
         assert run.berth == pytest.approx(BERTH * last)
     snake = vofabrik.robots.float_arm()
-    run = _Run(Scene(snake, np.zeros(19), [[2.0, 0.0, 0.0]]), 0.002)
+    run = Run(Scene(snake, np.zeros(19), [[2.0, 0.0, 0.0]]), 0.002)
     assert run.berth == BERTH * 0.15  # every snake link: the same as the longest
     assert math.isclose(run.berth, 0.075)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import vofabrik
-from vofabrik.batch import CONVERGED, UNREACHABLE, BatchResult, solve_ik_batch
+from vofabrik.ik.batch import CONVERGED, UNREACHABLE, BatchResult, solve_ik_batch
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +97,7 @@ def test_scene_queries_are_clear_and_deterministic(cavity, cavity_targets) -> No
     # the independent check (FCL on the real shapes) agrees, where it is installed
     pytest.importorskip("coal")
     pytest.importorskip("pinocchio")
-    from vofabrik.fcl_check import ViolationKind, check
+    from vofabrik.safety.fcl import ViolationKind, check
 
     collide = {ViolationKind.COLLISION, ViolationKind.SELF_COLLISION}
     for q in one.q[one.converged]:

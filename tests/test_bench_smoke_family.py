@@ -21,7 +21,7 @@ pytest.importorskip("coal")
 pytest.importorskip("pinocchio")
 
 import vofabrik
-from vofabrik.fcl_check import ViolationKind
+from vofabrik.safety.fcl import ViolationKind
 from vofabrik.trajectory import GoalStatus
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"

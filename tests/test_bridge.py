@@ -1,4 +1,5 @@
-"""The bridge fallback (vofabrik.bridge): joint-space connection, retiming, statuses, options.
+"""The bridge fallback (vofabrik.planning.bridge): joint-space connection, retiming, statuses,
+options.
 
 The run it exists for, VO-FABRIK steps from the wrapped cavity home, is in
 tests/test_experiment.py.
@@ -11,8 +12,9 @@ import pytest
 
 from fcl_ref import capsule_distance, self_clearance
 from scenes import snake8
-from vofabrik import bridge
-from vofabrik.planner import RESOLUTION, _Run
+from vofabrik.planning import bridge
+from vofabrik.planning.run import Run
+from vofabrik.planning.settings import RESOLUTION
 from vofabrik.scene import Box, Scene, SceneFileError, Sphere
 from vofabrik.scene.file import scene_from_dict
 
@@ -46,7 +48,7 @@ def _fcl_clearance(scene: Scene, q: np.ndarray) -> float:
 
 def test_connect_goes_round_a_sphere_the_straight_motion_hits():
     scene = _scene()
-    run = _Run(scene, RESOLUTION)
+    run = Run(scene, RESOLUTION)
     qa, qb = _ends(scene.robot)
     assert not run.motion(qa, qb, 0.0, None)[0]  # the straight joint motion collides
     path = bridge.connect(run, qa, qb, 0.0, bridge.BridgeSettings())
@@ -64,7 +66,7 @@ def test_connect_goes_round_a_sphere_the_straight_motion_hits():
 
 def test_connect_is_deterministic():
     scene = _scene()
-    run = _Run(scene, RESOLUTION)
+    run = Run(scene, RESOLUTION)
     qa, qb = _ends(scene.robot)
     p1 = bridge.connect(run, qa, qb, 0.0, bridge.BridgeSettings(seed=3))
     p2 = bridge.connect(run, qa, qb, 0.0, bridge.BridgeSettings(seed=3))
@@ -74,7 +76,7 @@ def test_connect_is_deterministic():
 
 def test_retime_keeps_each_joint_within_its_speed_and_the_tip_within_its_step():
     scene = _scene(obstacles=())
-    run = _Run(scene, RESOLUTION)
+    run = Run(scene, RESOLUTION)
     qa = np.zeros(8)
     qb = np.full(8, 0.6)
     steps = bridge._retime(run, [qa, qb])
@@ -89,7 +91,7 @@ def test_retime_keeps_each_joint_within_its_speed_and_the_tip_within_its_step():
 def test_bridge_declines_with_moving_obstacles():
     moving = Sphere([0.6, -0.5, 0.0], 0.05, [0.0, 0.01, 0.0])
     scene = _scene(obstacles=(SPHERE, moving))
-    run = _Run(scene, RESOLUTION)
+    run = Run(scene, RESOLUTION)
     res = bridge.plan_bridge(run, np.zeros(8), np.array([1.0, 0.2, 0.0]), 0.0)
     assert res.status is bridge.BridgeStatus.MOVING_OBSTACLES
     assert len(res.path) == 0
@@ -101,7 +103,7 @@ def test_bridge_says_when_no_home_leads_to_the_goal():
     wall = Box([0.0, 0.6, 0.0], [2.4, 0.04, 2.4])
     goal = (0.3, 0.9, 0.0)
     scene = _scene(obstacles=(wall,), goals=(goal,))
-    run = _Run(scene, RESOLUTION)
+    run = Run(scene, RESOLUTION)
     assert len(bridge._seeds(run)) == 1  # the zero configuration
     res = bridge.plan_bridge(
         run,
@@ -118,8 +120,8 @@ def test_relieved_steps_are_less_strained_than_plain_ones():
     scene = _scene(obstacles=())
     q = np.array([0.7, 0.7, 0.7, 0.7, 0.2, 0.0, 0.0, 0.0])  # curled by the base
     goal = np.array([0.9, 0.4, 0.2])
-    plain = _Run(scene, RESOLUTION).step(q, goal, 0.0)
-    relieved_run = _Run(scene, RESOLUTION, relieve=True)
+    plain = Run(scene, RESOLUTION).step(q, goal, 0.0)
+    relieved_run = Run(scene, RESOLUTION, relieve=True)
     relieved = relieved_run.step(q, goal, 0.0)
     assert plain is not None and relieved is not None
     assert relieved_run.strain(relieved[0]) < relieved_run.strain(plain[0])
@@ -137,7 +139,7 @@ def test_a_shorter_joint_space_search_is_the_start_of_a_longer_one():
     would go on: the bridge's short first round (``probe``) finds exactly the path the full
     search finds whenever it finds one."""
     scene = _scene()
-    run = _Run(scene, RESOLUTION)
+    run = Run(scene, RESOLUTION)
     qa, qb = _ends(scene.robot)
     settings = bridge.BridgeSettings()
     full = bridge.connect(run, qa, qb, 0.0, settings)
@@ -158,7 +160,7 @@ def test_the_bridge_probes_every_retreat_point_before_the_full_search(probe, rou
     to it once), then each again with the full budget, in the same order; when none connects
     the status says so."""
     scene = _scene()
-    run = _Run(scene, RESOLUTION)
+    run = Run(scene, RESOLUTION)
     calls = []
 
     def no_connection(run_, a, b, t, settings, samples=None):

@@ -8,7 +8,7 @@ import pytest
 import vofabrik
 from scenes import snake8
 from vofabrik import Trajectory
-from vofabrik.fcl_check import ViolationKind
+from vofabrik.safety.fcl import ViolationKind
 from vofabrik.scene import Box, Scene, Sphere
 
 pytest.importorskip("coal")

@@ -13,7 +13,7 @@ import vofabrik
 from fcl_ref import capsule_distance, self_clearance
 from vofabrik import GoalMethod, GoalStatus, Trajectory
 from vofabrik.cli import build_parser, main
-from vofabrik.fallback import RRT, Detour, TipPathStatus, plan_tip_path
+from vofabrik.planning.fallback import RRT, Detour, TipPathStatus, plan_tip_path
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.scene import Box, Scene, SceneFileError, Sphere
 from vofabrik.scene.file import scene_from_dict

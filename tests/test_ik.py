@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import vofabrik
-from vofabrik import IKStatus, fabrik
+from vofabrik import IKStatus
+from vofabrik.ik import fabrik
 
 
 def seeded_targets(robot, seed: int, m: int) -> np.ndarray:

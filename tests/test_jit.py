@@ -1,4 +1,4 @@
-"""vofabrik.jit: the clock without numba's compiler, the records, the progress line."""
+"""vofabrik._jit.jit: the clock without numba's compiler, the records, the progress line."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import numpy as np
 from numba import njit
 
 import vofabrik
-from vofabrik import jit, planner, vo
+from vofabrik._jit import jit
+from vofabrik.ik import vo
 from vofabrik.scene import Scene
 
 
@@ -103,5 +104,5 @@ def test_step_times_come_from_the_clock_without_compilation(monkeypatch):
     monkeypatch.setattr(jit, "clock", lambda: float(next(ticks)))
     arm = vofabrik.robots.snake(5, link_length=0.13)
     traj = vofabrik.plan(Scene(arm, np.zeros(5), [[0.5, 0.25, 0.1]], max_steps=5))
-    assert len(traj.steps) == 5 and planner.jit is jit
+    assert len(traj.steps) == 5 and jit is jit
     assert all(s.compute_time == 1.0 for s in traj.steps)

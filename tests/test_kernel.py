@@ -1,4 +1,4 @@
-"""The kernels compiled without numba's reference counts (:mod:`vofabrik.kernel`)."""
+"""The kernels compiled without numba's reference counts (:mod:`vofabrik._jit.kernel`)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from numba.core import types
 from numba.core.registry import CPUDispatcher
 
 import vofabrik
-from vofabrik import kernel
+from vofabrik._jit import kernel
 
 #: A short run that goes through the compiled step, the Python path's later IK tries (the
 #: wrapped start's first steps try two or three variants) and the motion check.
@@ -111,7 +111,7 @@ def test_no_kernel_returns_an_array() -> None:
     for _, d in kernels:
         _load_cached(d)
     compiled = [(name, d) for name, d in kernels if d.overloads]
-    assert {"vofabrik.vo._forward_pass", "vofabrik.vo._iterate"} <= {n for n, _ in compiled}
+    assert {"vofabrik.ik.vo._forward_pass", "vofabrik.ik.vo._iterate"} <= {n for n, _ in compiled}
     for name, d in compiled:
         for sig, cres in d.overloads.items():
             assert not _has_array(cres.signature.return_type), (name, sig)

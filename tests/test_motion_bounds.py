@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import vofabrik
-from vofabrik import motion_check, safety
 from vofabrik.robot import kinematics
+from vofabrik.safety import configuration as safety
+from vofabrik.safety import motion as motion_check
 
 
 def _arms():

@@ -6,7 +6,11 @@ import numpy as np
 import pytest
 
 import vofabrik
-from vofabrik import near, planner, safety
+from vofabrik.planning import near
+from vofabrik.planning.arrays import arrays
+from vofabrik.planning.run import Run
+from vofabrik.planning.settings import NEAR, RESOLUTION
+from vofabrik.safety import configuration as safety
 from vofabrik.scene.builtin import cavity
 from vofabrik.scene.obstacles import Sphere
 from vofabrik.scene.scene import Scene
@@ -34,7 +38,7 @@ def _scenes():
 
 @pytest.mark.parametrize("scene", list(_scenes()), ids=lambda s: s.name)
 def test_grid_query_equals_brute_force(scene):
-    run = planner._Run(scene, planner.RESOLUTION)
+    run = Run(scene, RESOLUTION)
     arm, c, a = scene.robot, scene.robot.capsules, run.arr
     rng = np.random.default_rng(5)
     for _ in range(100):
@@ -53,7 +57,7 @@ def test_the_grid_query_s_two_ways_find_the_same_spheres(scene):
     """The grid query visits the capsules' cells or sweeps over every static sphere, whichever
     its cost model rates cheaper (``safety.CELLS_ROW`` ...): each way, on its own, finds exactly
     the static spheres the brute-force query finds, at small and large distances."""
-    run = planner._Run(scene, planner.RESOLUTION)
+    run = Run(scene, RESOLUTION)
     arm, c, a = scene.robot, scene.robot.capsules, run.arr
     static = np.setdiff1d(np.arange(len(a.radii)), a.moving)
     rng = np.random.default_rng(6)
@@ -86,7 +90,7 @@ def test_the_grid_query_takes_both_ways_in_these_scenes():
     model picks the cells in the cavity and the sweep by the long arm."""
     chosen = {}
     for scene in _scenes():
-        run = planner._Run(scene, planner.RESOLUTION)
+        run = Run(scene, RESOLUTION)
         arm, c, a = scene.robot, scene.robot.capsules, run.arr
         rng = np.random.default_rng(5)
         ways = set()
@@ -115,15 +119,15 @@ def test_step_near_reuses_a_superset_and_equals_a_fresh_query(scale):
     """The cached step query gives the grid query's array at every step, small moves (reused
     superset), large ones (new query) and after the scene's arrays change (a new frame)."""
     scene = cavity("extended")
-    run = planner._Run(scene, planner.RESOLUTION)
+    run = Run(scene, RESOLUTION)
     rng = np.random.default_rng(17)
     reused = 0
     for k, q in enumerate(_walk(scene.robot, rng, 150, scale)):
         if k == 75:  # as a sensed frame would: new arrays, so the cache must not be used
-            run.arr = planner._arrays(scene, (np.array([[2.0, 0.0, 0.0]]), np.array([0.05])))
+            run.arr = arrays(scene, (np.array([[2.0, 0.0, 0.0]]), np.array([0.05])))
         before = run._near_cache
         got = run.step_near(q, 0.0)
-        want = run.near(q, 0.0, planner.NEAR)
+        want = run.near(q, 0.0, NEAR)
         assert got.dtype == want.dtype and np.array_equal(got, want), k
         reused += run._near_cache is before and before is not None
     if scale == 0.002:
@@ -137,17 +141,17 @@ def test_after_a_new_frame_the_near_spheres_are_queried_directly_then_kept_again
     directly, without a new superset; a second step on the same arrays makes one, and later
     steps reuse it; every step's array is the fresh query's (``_Run.direct_near``)."""
     scene = cavity("extended")
-    run = planner._Run(scene, planner.RESOLUTION)
+    run = Run(scene, RESOLUTION)
     rng = np.random.default_rng(19)
     walk = _walk(scene.robot, rng, 12, 0.002)
     kinds = []
     for k, q in enumerate(walk):
         if k in (3, 4, 8):  # new frames: one each at steps 3 and 4, another at 8
             sensed = (np.array([[2.0, 0.1 * k, 0.0]]), np.array([0.05]))
-            run.arr = planner._arrays(scene, sensed)
+            run.arr = arrays(scene, sensed)
         before, direct = run._near_cache, run.direct_near()
         got = run.step_near(q, 0.0)
-        want = run.near(q, 0.0, planner.NEAR)
+        want = run.near(q, 0.0, NEAR)
         assert np.array_equal(got, want), k
         kept = run._near_cache
         if direct:
@@ -160,15 +164,15 @@ def test_after_a_new_frame_the_near_spheres_are_queried_directly_then_kept_again
 def test_filter_superset_refuses_a_stale_superset():
     scene = cavity("extended")
     arm, c = scene.robot, scene.robot.capsules
-    run = planner._Run(scene, planner.RESOLUTION)
+    run = Run(scene, RESOLUTION)
     q0 = np.zeros(arm.n_joints)
     ref_a, ref_b = near.capsule_segments(arm.origins, arm.axes, c.frame, c.a, c.b, q0)
-    sup = run.near(q0, 0.0, planner.NEAR + near.PAD)
+    sup = run.near(q0, 0.0, NEAR + near.PAD)
     q1 = q0.copy()
     q1[0] = 0.1  # swings the far end of the 2.5 m arm by about 0.25 m
     idx, valid = near.filter_superset(
         arm.origins, arm.axes, c.frame, c.a, c.b, c.radius, q1, run.arr.centers, run.arr.radii,
-        planner.NEAR, ref_a, ref_b, sup, near.PAD,
+        NEAR, ref_a, ref_b, sup, near.PAD,
     )  # fmt: skip
     assert not valid and len(idx) == 0
 

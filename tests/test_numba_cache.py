@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from vofabrik import numba_cache
+from vofabrik._jit import numba_cache
 
 
 def make_package(root):

@@ -30,7 +30,7 @@ def roll_snake() -> vofabrik.Robot:
     return vofabrik.robots.snake(12, axes=axes, limit=[0.785] * 11 + [3.0])
 
 
-def assert_checked(scene: Scene, traj) -> vofabrik.fcl_check.CheckReport:  # type: ignore[name-defined]
+def assert_checked(scene: Scene, traj) -> vofabrik.safety.fcl.CheckReport:  # type: ignore[name-defined]
     """Every configuration and motion FCL-clear, inside the limits; returns the report."""
     robot = scene.robot
     assert np.all(traj.positions >= robot.lower) and np.all(traj.positions <= robot.upper)

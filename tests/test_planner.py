@@ -9,7 +9,11 @@ import pytest
 
 import vofabrik
 from scenes import moving_sphere, snake8, sphere_on_path
-from vofabrik import GoalStatus, load_scene, planner
+from vofabrik import GoalStatus, load_scene
+from vofabrik.planning import fast_step
+from vofabrik.planning import run as planning_run
+from vofabrik.planning.run import Run
+from vofabrik.planning.settings import RESOLUTION
 from vofabrik.scene import Scene, Sphere
 
 pytest.importorskip("coal")
@@ -119,7 +123,7 @@ def test_repeated_held_steps_are_not_recomputed_and_change_nothing(monkeypatch):
         if a.status is HELD and b.status is HELD and a.goal == b.goal
     ]
     assert len(again) >= 10 and all(again)
-    monkeypatch.setattr(planner._Run, "step", planner._Run._step)
+    monkeypatch.setattr(Run, "step", Run._step)
     slow = vofabrik.plan(scene, fallback=False, solver="vo-fabrik")
     assert np.array_equal(fast.positions, slow.positions)
     assert [s.status for s in fast.steps] == [s.status for s in slow.steps]
@@ -146,8 +150,8 @@ def _figures(traj) -> list[tuple]:
     ids=["cavity-extended", "cavity-wrapped", "sphere-on-path"],
 )
 def test_the_compiled_usual_step_changes_nothing(make, warm_steps, handed, later, monkeypatch):
-    """``vofabrik.fast_step`` computes the usual step in one call with the same arithmetic as
-    the planner's Python code: with it and without it, the same trajectory bit for bit, and it
+    """``vofabrik.planning.fast_step`` computes the usual step in one call with the same arithmetic
+    as the planner's Python code: with it and without it, the same trajectory bit for bit, and it
     does take most steps of a cavity run (else the comparison would prove nothing), among them,
     in the extended start's retraction, steps whose IK starts from the warm start, and, in the
     wrapped start, steps that move only after a later IK variant or a shorter step (the
@@ -158,27 +162,27 @@ def test_the_compiled_usual_step_changes_nothing(make, warm_steps, handed, later
     warm = []
     left_after_ik = []
     solved = []
-    first_try = planner.fast_step.first_velocity_step
+    first_try = fast_step.first_velocity_step
 
     def counted(*args):
         out = first_try(*args)
-        taken.append(out[0] == planner.fast_step.MOVED)
+        taken.append(out[0] == fast_step.MOVED)
         warm.append(taken[-1] and args[-6])
         left_after_ik.append(not taken[-1] and out[11] > 0)
         solved.append(int(out[11]))
         return out
 
     ik_calls = [0]
-    ik = planner._Run.ik
+    ik = Run.ik
 
     def counted_ik(*args, **kwargs):
         ik_calls[0] += 1
         return ik(*args, **kwargs)
 
-    monkeypatch.setattr(planner.fast_step, "first_velocity_step", counted)
-    monkeypatch.setattr(planner._Run, "ik", counted_ik)
+    monkeypatch.setattr(fast_step, "first_velocity_step", counted)
+    monkeypatch.setattr(Run, "ik", counted_ik)
     with_fast = vofabrik.plan(scene, fallback=False, solver="vo-fabrik")
-    monkeypatch.setattr(planner, "FAST", False)
+    monkeypatch.setattr(planning_run, "FAST", False)
     n_calls, n_taken, ik_with = len(taken), sum(taken), ik_calls[0]
     without = vofabrik.plan(scene, fallback=False, solver="vo-fabrik")
     # each IK try the compiled call made (in a step it took or handed over) is one IK solve
@@ -204,7 +208,7 @@ def test_a_goal_closer_to_a_sphere_than_the_berth_is_reached_directly():
     goal = np.array([2.7, 0.1, 0.0])
     spheres = (Sphere([2.625, 0.275, 0.025], 0.1233), Sphere([2.625, 0.325, 0.025], 0.1233))
     scene = Scene(arm, np.zeros(19), [goal], spheres, max_speed=0.2, max_steps=40)
-    run = planner._Run(scene, planner.RESOLUTION)
+    run = Run(scene, RESOLUTION)
     room = min(np.linalg.norm(goal - s.center) - s.radius for s in spheres) - 0.04 - 0.01
     assert 0.0 < room < run.berth
     assert run.goal_berth(goal, 0.0, None) == pytest.approx(room)

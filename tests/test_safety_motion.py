@@ -1,4 +1,4 @@
-"""The motion check (:mod:`vofabrik.motion_check`): its bounds sampled, its verdicts against FCL.
+"""The motion check (:mod:`vofabrik.safety.motion`): its bounds sampled, its verdicts against FCL.
 
 The property test plans nothing: it draws random arms, motions and spheres (seeded), asks the
 check, and for every motion it accepts samples the motion densely with FCL (through Pinocchio's
@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 import vofabrik
-from vofabrik import motion_check
 from vofabrik.robot import kinematics
+from vofabrik.safety import motion as motion_check
 from vofabrik.scene import Scene, Sphere
 
 coal = pytest.importorskip("coal")
 pin = pytest.importorskip("pinocchio")
 
-from vofabrik import fcl_check  # noqa: E402  (needs coal and pinocchio)
+from vofabrik.safety import fcl as fcl_check  # noqa: E402  (needs coal and pinocchio)
 
 RES = 0.002
 SAMPLES = 200

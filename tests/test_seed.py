@@ -1,5 +1,5 @@
-"""The straight-chain test, the bent seed and the warm start (vofabrik.seed,
-planner._Run.warm_start): definitions, ranges, closed forms, reruns."""
+"""The straight-chain test, the bent seed and the warm start (vofabrik.ik.seed,
+Run.warm_start): definitions, ranges, closed forms, reruns."""
 
 from __future__ import annotations
 
@@ -9,8 +9,12 @@ import numpy as np
 import pytest
 
 import vofabrik
-from vofabrik import planner, robots, seed
-from vofabrik.safety import gather_spheres
+from vofabrik import robots
+from vofabrik.ik import seed
+from vofabrik.planning import run as planning_run
+from vofabrik.planning.run import Run
+from vofabrik.planning.settings import NEAR, RESOLUTION, WARM_RATIO
+from vofabrik.safety.configuration import gather_spheres
 
 
 def _line_points(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -180,7 +184,7 @@ def test_tip_distance_is_the_forward_kinematics_distance(arm):
 
 
 def _setup(run, q, t=0.0):
-    return run.setup(q, t, run.near(q, t, planner.NEAR))
+    return run.setup(q, t, run.near(q, t, NEAR))
 
 
 @pytest.mark.parametrize("extrapolate", [False, True])
@@ -188,16 +192,16 @@ def test_warm_start_stays_in_the_step_range_or_is_the_start(monkeypatch, extrapo
     """Whatever the last motion, the warm start is inside the step's range; it differs from the
     start only for a candidate (the extrapolation when switched on, or the scaled bend) that
     lands within WARM_RATIO of the start's distance."""
-    monkeypatch.setattr(planner, "WARM_EXTRAPOLATE", extrapolate)
+    monkeypatch.setattr(planning_run, "WARM_EXTRAPOLATE", extrapolate)
     scene = vofabrik.load_scene("cavity-extended")
-    run = planner._Run(scene, planner.RESOLUTION)
+    run = Run(scene, RESOLUTION)
     q0 = np.array(scene.start, dtype=float)
     out = run.step(q0, scene.goals[0], 0.0)
     assert out is not None
     q1 = out[0]
     st = _setup(run, q1, scene.time_step)
     tip = st.points[-1]
-    ratio = planner.WARM_RATIO
+    ratio = WARM_RATIO
     rng = np.random.default_rng(0)
     taken = kept = 0
     for k in range(100):
@@ -235,13 +239,13 @@ def test_warm_start_depends_only_on_the_run_so_far():
     scene = vofabrik.load_scene("cavity-extended")
     goal = scene.goals[0]
     q0 = np.array(scene.start, dtype=float)
-    fresh = planner._Run(scene, planner.RESOLUTION).step(q0, goal, 0.0)
-    run = planner._Run(scene, planner.RESOLUTION)
+    fresh = Run(scene, RESOLUTION).step(q0, goal, 0.0)
+    run = Run(scene, RESOLUTION)
     q1 = run.step(q0, goal, 0.0)[0]
     q2 = run.step(q1, goal, scene.time_step)[0]
     again = run.step(q0, goal, 0.0)  # not where the last step ended
     assert again[0].tobytes() == fresh[0].tobytes() and again[2] == fresh[2]
-    other = planner._Run(scene, planner.RESOLUTION)
+    other = Run(scene, RESOLUTION)
     r1 = other.step(q0, goal, 0.0)[0]
     r2 = other.step(r1, goal, scene.time_step)[0]
     assert r2.tobytes() == q2.tobytes()
@@ -253,7 +257,7 @@ def test_warm_start_cuts_the_retractions_iterations(monkeypatch):
     scene = vofabrik.load_scene("cavity-extended")
     one = dataclasses.replace(scene, goals=scene.goals[:1], name="retraction")
     warm = vofabrik.plan(one, solver="vo-fabrik")
-    monkeypatch.setattr(planner, "WARM_RATIO", 0.0)
+    monkeypatch.setattr(planning_run, "WARM_RATIO", 0.0)
     cold = vofabrik.plan(one, solver="vo-fabrik")
     for traj in (warm, cold):
         assert traj.goals[0].status is vofabrik.GoalStatus.REACHED
@@ -274,7 +278,7 @@ def test_default_warm_start_leaves_a_scene_without_a_straight_retraction_unchang
 
     scene = moving_sphere()
     default = vofabrik.plan(scene)
-    monkeypatch.setattr(planner, "WARM_RATIO", 0.0)
+    monkeypatch.setattr(planning_run, "WARM_RATIO", 0.0)
     cold = vofabrik.plan(scene)
     assert default.positions.tobytes() == cold.positions.tobytes()
     assert [s.iterations for s in default.steps] == [s.iterations for s in cold.steps]

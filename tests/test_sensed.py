@@ -273,7 +273,7 @@ def test_plan_avoids_a_cloud_that_moves_onto_the_path(sensed_run):
 
 
 def test_ignoring_the_updates_would_collide(sensed_run):
-    from vofabrik.fcl_check import ViolationKind
+    from vofabrik.safety.fcl import ViolationKind
 
     scene, sensor, _ = sensed_run
     blind = vofabrik.plan(scene, sensor=Sensor.from_points(dropping_blob(0.0), voxel=0.02))
@@ -320,7 +320,7 @@ def test_plan_is_deterministic(sensed_run):
 
 def test_check_refuses_other_frames(sensed_run):
     from vofabrik.errors import VofabrikError
-    from vofabrik.fcl_check import ViolationKind
+    from vofabrik.safety.fcl import ViolationKind
 
     scene, _, traj = sensed_run
     moved = Sensor.from_callable(
@@ -415,9 +415,9 @@ def _static_scene() -> Scene:
 
 
 def _assert_same_arrays(fast, full) -> None:
-    from vofabrik import planner
+    from vofabrik.planning.arrays import Arrays
 
-    for f in fields(planner._Arrays):
+    for f in fields(Arrays):
         if f.name != "cm":
             a, b = getattr(fast, f.name), getattr(full, f.name)
             assert np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype, f.name
@@ -425,12 +425,12 @@ def _assert_same_arrays(fast, full) -> None:
 
 def test_sensed_arrays_match_a_full_rebuild(rng):
     """The planner's fast update gives the same arrays as building them from scratch."""
-    from vofabrik import planner
+    from vofabrik.planning.arrays import arrays, with_sensed
 
     scene = _scene_with_a_moving_sphere()
-    base = planner._arrays(scene)
+    base = arrays(scene)
     for c, r in (voxel_spheres(dropping_blob(0.0), 0.0, 0.02), _frame_spheres(rng, 0.05)):
-        _assert_same_arrays(planner._with_sensed(scene, base, c, r), planner._arrays(scene, (c, r)))
+        _assert_same_arrays(with_sensed(scene, base, c, r), arrays(scene, (c, r)))
 
 
 @pytest.mark.parametrize("moving", [False, True])
@@ -438,12 +438,13 @@ def test_a_frame_s_arrays_from_its_points_match_a_full_rebuild(rng, moving: bool
     """The update from a frame's points (one compiled call for a scene without moving spheres,
     the general path otherwise or when the frame's voxel box is too large to mark) gives the
     arrays built from scratch from the frame's voxel spheres."""
-    from vofabrik import planner
     from vofabrik.geometry import frame
+    from vofabrik.planning.arrays import arrays, with_cloud
+    from vofabrik.planning.settings import GRID_CELL
     from vofabrik.scene.obstacles import PointCloud
 
     scene = _scene_with_a_moving_sphere() if moving else _static_scene()
-    base = planner._arrays(scene)
+    base = arrays(scene)
     inside = rng.uniform([1.6, -0.4, -0.4], [2.9, 0.4, 0.4], (2000, 3))  # within the scene's box
     spread = rng.normal(0.0, 300.0, (500, 3))  # a box of voxels too large to mark
     clouds = [
@@ -454,12 +455,12 @@ def test_a_frame_s_arrays_from_its_points_match_a_full_rebuild(rng, moving: bool
         PointCloud(spread, 0.0, 0.05),
     ]
     for cloud in clouds:
-        full = planner._arrays(scene, cloud.spheres())
-        _assert_same_arrays(planner._with_cloud(scene, base, cloud), full)
+        full = arrays(scene, cloud.spheres())
+        _assert_same_arrays(with_cloud(scene, base, cloud), full)
         r = full.radii[-1]
         ok = frame.with_frame(
             cloud.points, cloud.voxel, r, base.centers, base.radii, base.static_centers,
-            base.static, planner.GRID_CELL,
+            base.static, GRID_CELL,
         )[0]  # fmt: skip
         assert ok == (cloud is not clouds[-1])
 
@@ -467,15 +468,18 @@ def test_a_frame_s_arrays_from_its_points_match_a_full_rebuild(rng, moving: bool
 def test_sensed_near_spheres_match_brute_force(rng):
     """With a frame's spheres added by the fast update, the grid query finds exactly the spheres
     the brute-force query does (the scene's, moving and static, and the frame's)."""
-    from vofabrik import planner, safety
+    from vofabrik.planning.arrays import with_cloud
+    from vofabrik.planning.run import Run
+    from vofabrik.planning.settings import RESOLUTION
+    from vofabrik.safety import configuration as safety
     from vofabrik.scene.obstacles import PointCloud
 
     found = 0
     for k, voxel, scene in ((1, 0.05, _scene_with_a_moving_sphere()), (2, 0.02, _static_scene())):
-        run = planner._Run(scene, planner.RESOLUTION)
+        run = Run(scene, RESOLUTION)
         arm, caps = scene.robot, scene.robot.capsules
         cloud = PointCloud(_frame_points(np.random.default_rng(k)), 0.0, voxel)
-        run.arr = planner._with_cloud(scene, run.scene_arr, cloud)
+        run.arr = with_cloud(scene, run.scene_arr, cloud)
         a = run.arr
         m = len(run.scene_arr.radii)
         for _ in range(60):
@@ -527,7 +531,7 @@ def test_benchmark_smoke(tmp_path: Path):
 
 
 def test_check_of_a_start_only_trajectory_uses_the_first_frame():
-    from vofabrik.fcl_check import ViolationKind
+    from vofabrik.safety.fcl import ViolationKind
 
     scene = free_scene()
     traj = vofabrik.plan(scene, sensor=blob_sensor())
@@ -568,7 +572,7 @@ def test_cli_plan_and_check_a_sensed_scene_file(tmp_path: Path, capsys):
 
 def test_oriented_goals_poll_the_sensor_too(tmp_path: Path):
     """Steps towards a goal with a tip direction use the frame in effect as well."""
-    from vofabrik.fcl_check import ViolationKind
+    from vofabrik.safety.fcl import ViolationKind
 
     data = {
         "robot": "float_arm",
@@ -587,7 +591,7 @@ def test_oriented_goals_poll_the_sensor_too(tmp_path: Path):
 
 
 def test_interrupted_run_keeps_a_checkable_record():
-    from vofabrik.fcl_check import ViolationKind
+    from vofabrik.safety.fcl import ViolationKind
 
     seen = []
 

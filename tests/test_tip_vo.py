@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vofabrik import tip_vo
+from vofabrik.planning import tip_vo
 
 
 def _case(rng):

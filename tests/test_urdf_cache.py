@@ -12,7 +12,8 @@ import pytest
 
 import vofabrik
 from vofabrik.robot import urdf_cache
-from vofabrik.robots import snake_urdf
+from vofabrik.robot.cache import ENV
+from vofabrik.robot.robots import snake_urdf
 
 
 def same_robot(a: vofabrik.Robot, b: vofabrik.Robot) -> bool:
@@ -29,7 +30,7 @@ def same_robot(a: vofabrik.Robot, b: vofabrik.Robot) -> bool:
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv(urdf_cache.ENV, str(tmp_path))
+    monkeypatch.setenv(ENV, str(tmp_path))
     return tmp_path
 
 
@@ -79,7 +80,7 @@ def test_bad_urdfs_are_refused_every_time(cache):
 
 
 def test_the_cache_can_be_turned_off(tmp_path, monkeypatch):
-    monkeypatch.setenv(urdf_cache.ENV, "off")
+    monkeypatch.setenv(ENV, "off")
     assert urdf_cache.cache_dir() is None
     r = vofabrik.Robot.from_urdf_string(snake_urdf(3))
     assert r.n_joints == 3
@@ -95,7 +96,7 @@ def test_a_new_process_plans_without_importing_the_parser(cache):
         "t = vofabrik.plan(replace(s, max_steps=3))\n"
         "print('yourdfpy' in sys.modules, 'trimesh' in sys.modules, t.positions.tobytes().hex())\n"
     )
-    env = {**os.environ, urdf_cache.ENV: str(cache)}
+    env = {**os.environ, ENV: str(cache)}
     runs = [
         subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
         for _ in range(2)

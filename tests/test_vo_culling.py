@@ -8,8 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vofabrik import robots, vo, vo_orient
-from vofabrik.fabrik import node_lengths, place_chain
+from vofabrik import robots
+from vofabrik.ik import vo, vo_orient
+from vofabrik.ik.fabrik import node_lengths, place_chain
 from vofabrik.robot.collision_model import CollisionModel
 
 ARMS = {

@@ -1,6 +1,6 @@
-"""The IK's stops: on settled blocked passes (``vofabrik.vo.STILL``), which changes only the
+"""The IK's stops: on settled blocked passes (``vofabrik.ik.vo.STILL``), which changes only the
 pass count, and on a stuck chain (``stuck`` passes without a better configuration,
-``vofabrik.planner.STEP_STUCK`` in the planner's tries)."""
+``vofabrik.planning.settings.STEP_STUCK`` in the planner's tries)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ import dataclasses
 import numpy as np
 
 import vofabrik
-from vofabrik import planner, vo
-from vofabrik.fabrik import node_lengths, place_chain
+from vofabrik.ik import vo
+from vofabrik.ik.fabrik import node_lengths, place_chain
+from vofabrik.planning import run as planning_run
+from vofabrik.planning.settings import STEP_STUCK
 
 
 def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
@@ -66,7 +68,7 @@ def _wrapped_solves(monkeypatch, steps: int) -> list[tuple[tuple, tuple]]:
         calls.append((args, out))
         return out
 
-    monkeypatch.setattr(planner, "FAST", False)  # every solve through the Python path
+    monkeypatch.setattr(planning_run, "FAST", False)  # every solve through the Python path
     monkeypatch.setattr(vo, "vo_solve", recorded)
     scene = vofabrik.load_scene("cavity-wrapped")
     vofabrik.plan(
@@ -100,7 +102,7 @@ def test_a_stuck_try_gives_up_and_the_stop_can_be_turned_off(monkeypatch):
     on, and a stopped solve's result is the best of its passes so far."""
     real = vo.vo_solve
     calls = _wrapped_solves(monkeypatch, 50)
-    assert all(int(a[9]) == planner.STEP_STUCK for a, _ in calls)
+    assert all(int(a[9]) == STEP_STUCK for a, _ in calls)
     stuck = []
     for args, out in calls:
         if not out[3] or out[2] <= args[7] or int(out[1]) >= int(args[8]):

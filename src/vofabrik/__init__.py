@@ -2,12 +2,9 @@
 
 from typing import Any
 
-# first: clears numba's caches if a source changed (vofabrik.numba_cache), before any kernel runs
-from vofabrik import (
-    numba_cache,  # noqa: F401  (imported for that effect)
-    robots,
-)
-from vofabrik.batch import BatchResult, solve_ik_batch
+# first: clears numba's caches if a source changed (vofabrik._jit.numba_cache), before any
+# kernel runs
+from vofabrik._jit import numba_cache  # noqa: F401  (imported for that effect)
 from vofabrik.errors import (
     InvalidInputError,
     JointLimitError,
@@ -17,23 +14,23 @@ from vofabrik.errors import (
     VofabrikError,
 )
 from vofabrik.goal import Goal
-from vofabrik.planner import plan
-from vofabrik.robot import Capsules, Robot
+from vofabrik.ik.batch import BatchResult, solve_ik_batch
+from vofabrik.ik.solver import IKResult, IKStatus, solve_ik
+from vofabrik.planning.planner import plan
+from vofabrik.robot import Capsules, Robot, robots
 from vofabrik.scene import Box, Capsule, Mesh, PointCloud, Scene, SceneFileError, Sphere, load_scene
 from vofabrik.scene.cloud_io import PointFileError, load_points
 from vofabrik.scene.sensed import Sensor
-from vofabrik.solver import IKResult, IKStatus, solve_ik
 from vofabrik.trajectory import GoalMethod, GoalStatus, StepStatus, Trajectory, TrajectoryFileError
+from vofabrik.version import __version__
 
 
 def check(scene: Scene, trajectory: Trajectory, **kwargs: Any) -> Any:
-    """The independent FCL check (:func:`vofabrik.fcl_check.check`; needs ``vofabrik[check]``)."""
-    from vofabrik.fcl_check import check as _check
+    """The independent FCL check (:func:`vofabrik.safety.fcl.check`; needs ``vofabrik[check]``)."""
+    from vofabrik.safety.fcl import check as _check
 
     return _check(scene, trajectory, **kwargs)
 
-
-__version__ = "0.1.0"
 
 __all__ = [
     "BatchResult",

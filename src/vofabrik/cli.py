@@ -22,10 +22,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from vofabrik import robots
 from vofabrik.errors import InvalidInputError, UnknownNameError, VofabrikError
+from vofabrik.ik.solver import solve_ik
+from vofabrik.robot import robots
 from vofabrik.robot.model import Robot
-from vofabrik.solver import solve_ik
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -98,9 +98,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from vofabrik.planner import plan
+    from vofabrik.planning.planner import plan
+    from vofabrik.planning.stopping import StopBetweenSteps
     from vofabrik.scene.file import load_scene
-    from vofabrik.stopping import StopBetweenSteps
 
     scene = load_scene(args.scene)
     with StopBetweenSteps(args.timeout) as stop:  # Ctrl-C / --timeout: stop after a step
@@ -138,7 +138,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from vofabrik.fcl_check import check
+    from vofabrik.safety.fcl import check
     from vofabrik.scene.file import load_scene
     from vofabrik.trajectory import Trajectory
 
@@ -534,13 +534,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _version() -> str:
-    from vofabrik import __version__
+    from vofabrik.version import __version__
 
     return f"vofabrik {__version__}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from vofabrik import jit
+    from vofabrik._jit import jit
 
     args = build_parser().parse_args(argv)
     try:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vofabrik.metrics import RunFigures, figures
-from vofabrik.planner import plan
+from vofabrik.planning.planner import plan
 from vofabrik.scene.builtin import cavity
 from vofabrik.trajectory import Trajectory
 
@@ -78,7 +78,7 @@ def run(
         ok: bool | None = None
         summary = "not run"
         if independent_check:
-            from vofabrik.fcl_check import check
+            from vofabrik.safety.fcl import check
 
             advance = phase(f"checking the {home} run with FCL", "sample")
             report = check(scene, traj, progress=advance)

@@ -313,7 +313,7 @@ def goal_direction(goal: Goal, axis_local: np.ndarray) -> np.ndarray | None:
 
 @dataclass(frozen=True)
 class KernelTargets:
-    """What the oriented IK kernel is given (see :func:`vofabrik.vo_orient.oriented_solve`).
+    """What the oriented IK kernel is given (see :func:`vofabrik.ik.vo_orient.oriented_solve`).
 
     Attributes:
         target: Tip target [m] ``(3,)``.

@@ -23,7 +23,7 @@ class RunFigures:
         goals_reached, goals: Goals reached, and in all.
         min_clearance: Smallest clearance over every step's checked motion [m].
         held: Steps in which the arm held still.
-        bridged: Steps of the bridge fallback (see :mod:`vofabrik.bridge`).
+        bridged: Steps of the bridge fallback (see :mod:`vofabrik.planning.bridge`).
         bridge_time: Compute time of the bridge fallback, in all [s].
         searched: Steps of the stall search's paths (see :mod:`vofabrik.diffik.search`).
         search_time: Compute time of the stall searches, in all [s].

@@ -41,12 +41,12 @@ class GoalMethod(enum.Enum):
     """VO-FABRIK steps towards the goal only."""
     FALLBACK = "fallback"
     """The local planner stalled; the arm then followed a global tip path (an RRT's waypoints,
-    see :mod:`vofabrik.fallback`) with the same VO-FABRIK steps."""
+    see :mod:`vofabrik.planning.fallback`) with the same VO-FABRIK steps."""
     SEARCH = "search"
     """The local steps stalled; a bounded tree search over tip targets with the same
     differential-IK steps (:mod:`vofabrik.diffik.search`) found a way on (steps ``searched``)."""
     BRIDGE = "bridge"
-    """The local planner stalled; the bridge fallback (:mod:`vofabrik.bridge`) took the arm
+    """The local planner stalled; the bridge fallback (:mod:`vofabrik.planning.bridge`) took the arm
     there: back out of the passage planned from a home, a joint-space connection, then the
     passage threaded the way it came out (steps ``bridged``)."""
 
@@ -64,7 +64,7 @@ class StepStatus(enum.Enum):
     """A step of the path the stall search found (:mod:`vofabrik.diffik.search`), checked like
     every step; the search's whole compute time is on its first step, 0 on the others."""
     BRIDGED = "bridged"
-    """A step of the bridge fallback (:mod:`vofabrik.bridge`), checked like every step; the
+    """A step of the bridge fallback (:mod:`vofabrik.planning.bridge`), checked like every step; the
     bridge's whole compute time is on its first step, 0 on the others."""
 
 
@@ -76,7 +76,7 @@ class StepRecord:
         goal: Index of the goal being approached.
         status: See :class:`StepStatus`.
         compute_time: Wall time of the step [s], less the time numba spent compiling or
-            loading kernels during it (:func:`vofabrik.jit.clock`); the only field that varies
+            loading kernels during it (:func:`vofabrik._jit.jit.clock`); the only field that varies
             between runs.
         iterations: FABRIK iterations, over all tries of the step.
         residual: Tip distance to the step's target [m].

@@ -20,6 +20,7 @@ import tally
 import vofabrik
 from vofabrik import GoalStatus, InvalidInputError, JointLimitError, UrdfError
 from vofabrik.errors import AllowedCollisionWarning
+from vofabrik.planning.settings import RESOLUTION
 from vofabrik.scene import Box, Capsule, Mesh, PointCloud, Scene, Sphere
 from vofabrik.scene.scene import start_clearance
 
@@ -222,7 +223,7 @@ def test_start_at_the_margin_can_move_away(above):
     assert len(traj.positions) > 1  # the goal lies away from the sphere
     assert traj.steps[0].status is not vofabrik.StepStatus.HELD
     assert traj.steps[0].clearance >= scene.margin
-    assert traj.steps[1].clearance >= scene.margin + vofabrik.planner.RESOLUTION  # out of it
+    assert traj.steps[1].clearance >= scene.margin + RESOLUTION  # out of it
 
 
 def test_touching_at_zero_margin_is_accepted_and_safe():

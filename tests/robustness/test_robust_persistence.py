@@ -18,9 +18,10 @@ import pytest
 import tally
 
 import vofabrik
-from vofabrik import Trajectory, TrajectoryFileError, cli, planner
+from vofabrik import Trajectory, TrajectoryFileError, cli
+from vofabrik.planning.stepper import Stepper
+from vofabrik.planning.stopping import StopBetweenSteps
 from vofabrik.scene import Scene, Sphere
-from vofabrik.stopping import StopBetweenSteps
 
 pytest.importorskip("coal")
 pytest.importorskip("pinocchio")
@@ -124,7 +125,7 @@ def test_a_killed_writer_never_leaves_a_truncated_file(tmp_path):
 def _interrupt_at_step(monkeypatch, k: int, times: int = 1) -> None:
     """A real SIGINT to this process during planning step ``k`` (1-based), ``times`` times
     (the step of :func:`vofabrik.plan`, whichever solver makes it)."""
-    real = planner._Stepper.step
+    real = Stepper.step
     calls = {"n": 0}
 
     def step(self, q, goal, t):
@@ -135,7 +136,7 @@ def _interrupt_at_step(monkeypatch, k: int, times: int = 1) -> None:
                 time.sleep(0.01)  # let the handler run before the next signal
         return real(self, q, goal, t)
 
-    monkeypatch.setattr(planner._Stepper, "step", step)
+    monkeypatch.setattr(Stepper, "step", step)
 
 
 def _partial_file_ok(path, scene_path, capsys, points: int | None = None) -> dict:
@@ -219,13 +220,13 @@ def test_real_process_ctrl_c_writes_the_partial_file(scene_file):
         f"""
         import os, signal, sys
         from vofabrik import cli, planner
-        real, n = planner._Stepper.step, [0]
+        real, n = Stepper.step, [0]
         def step(self, *a):
             n[0] += 1
             if n[0] == 3:
                 os.kill(os.getpid(), signal.SIGINT)
             return real(self, *a)
-        planner._Stepper.step = step
+        Stepper.step = step
         sys.exit(cli.main(["plan", {str(scene_file)!r}, "-o", "t.json"]))
         """
     )

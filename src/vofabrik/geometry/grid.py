@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.kernel import kernel
+from vofabrik._jit.kernel import kernel
 
 #: Most cells a grid may have; a larger box gets coarser cells.
 MAX_CELLS = 1 << 21
@@ -116,9 +116,9 @@ def _keys(points, lo, dims, cell, key, at, count) -> None:
     By multiplying, not dividing (three divisions a sphere were a third of a sensor frame's
     grid): the product differs from the quotient by under ``3e-16`` of itself, so a sphere can
     land in the neighbouring cell only within that of a cell face, far inside the ``1e-9`` m
-    by which the queries grow their boxes (:func:`vofabrik.safety.query_boxes`). Clamped in
-    floating point, then truncated: the same cells as truncating first (a product in ``(-1,
-    0)`` truncates to 0 either way), one conversion fewer to wait for (the camera frames'
+    by which the queries grow their boxes (:func:`vofabrik.safety.configuration.query_boxes`).
+    Clamped in floating point, then truncated: the same cells as truncating first (a product in
+    ``(-1, 0)`` truncates to 0 either way), one conversion fewer to wait for (the camera frames'
     4265 keys 13 -> 10 us)."""
     inv = 1.0 / cell
     l0, l1, l2 = lo[0], lo[1], lo[2]

@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik._jit.kernel import kernel
 from vofabrik.geometry.distance import point_segment
-from vofabrik.kernel import kernel
 
 #: Allowance of the sweep's test over the exact one [m].
 SLACK = 1e-9

@@ -1,5 +1,6 @@
 """Robot model: the chain, its forward kinematics and URDF loading."""
 
-from vofabrik.robot.model import Capsules, Robot
+from vofabrik.robot.capsules import Capsules
+from vofabrik.robot.model import Robot
 
 __all__ = ["Capsules", "Robot"]

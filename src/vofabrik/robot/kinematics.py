@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from vofabrik.kernel import kernel
+from vofabrik._jit.kernel import kernel
 
 
 @njit(cache=True, inline="always")

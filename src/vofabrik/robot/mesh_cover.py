@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from vofabrik.robot.cache import cache_dir
+
 #: Bump when the fitting or the layout of a cached cover changes.
 FORMAT = 1
 #: Most capsules per mesh (a link with several meshes gets this many per mesh).
@@ -340,7 +342,6 @@ def assess(mesh: Any, caps: list[tuple[np.ndarray, np.ndarray, float]]) -> MeshC
 
 
 def _cache_file(digest: str) -> Path | None:
-    from vofabrik.robot.urdf_cache import cache_dir
 
     folder = cache_dir()
     return None if folder is None else folder / "covers" / f"{digest}.pkl"

@@ -12,46 +12,8 @@ import numpy as np
 from vofabrik.errors import InvalidInputError, JointLimitError, UnknownNameError
 from vofabrik.robot import kinematics
 from vofabrik.robot.allowed import AllowedCollision, checked_pairs, self_check_mask
+from vofabrik.robot.capsules import Capsules, frozen
 from vofabrik.robot.mesh_cover import MeshCover
-
-
-def _frozen(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
-    out: np.ndarray = np.array(a, dtype=dtype, copy=True)
-    out.setflags(write=False)
-    return out
-
-
-@dataclass(frozen=True, eq=False)
-class Capsules:
-    """Link collision geometry: capsules fixed in link frames.
-
-    Attributes:
-        frame: Frame index of each capsule (see :mod:`vofabrik.robot.kinematics`), shape ``(m,)``.
-        a: First segment end in its frame [m], shape ``(m, 3)``.
-        b: Second segment end in its frame [m], shape ``(m, 3)``.
-        radius: Capsule radius [m], shape ``(m,)``.
-        link: The link each capsule belongs to (``m`` names); empty when not known, and then
-            each capsule counts as the link of its frame (``Robot.capsule_links``).
-    """
-
-    frame: np.ndarray
-    a: np.ndarray
-    b: np.ndarray
-    radius: np.ndarray
-    link: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _frozen(self.frame, np.int64))
-        for name in ("a", "b", "radius"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
-        object.__setattr__(self, "link", tuple(self.link))
-        if self.link and len(self.link) != len(self.frame):
-            raise InvalidInputError(
-                "link", self.link, f"expected {len(self.frame)} names, one per capsule"
-            )
-
-    def __len__(self) -> int:
-        return int(self.frame.shape[0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,8 +21,8 @@ class Robot:
     """A serial chain of ``n`` revolute joints from a base link to a tip.
 
     Build one with :meth:`from_urdf`, :meth:`from_urdf_string` or the functions in
-    :mod:`vofabrik.robots`. The model is immutable; a configuration is a separate array ``q`` of
-    shape ``(n,)`` in [rad].
+    :mod:`vofabrik.robot.robots`. The model is immutable; a configuration is a separate array ``q``
+    of shape ``(n,)`` in [rad].
 
     Attributes:
         name: Robot name from the URDF.
@@ -108,8 +70,8 @@ class Robot:
 
     def __post_init__(self) -> None:
         for name in ("origins", "axes", "lower", "upper", "velocity"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
-        homes = {k: _frozen(v) for k, v in self.homes.items()}
+            object.__setattr__(self, name, frozen(getattr(self, name)))
+        homes = {k: frozen(v) for k, v in self.homes.items()}
         object.__setattr__(self, "homes", MappingProxyType(homes))
         object.__setattr__(self, "link_frames", MappingProxyType(dict(self.link_frames)))
         object.__setattr__(self, "mesh_paths", MappingProxyType(dict(self.mesh_paths)))

@@ -15,8 +15,8 @@ from lxml import etree
 
 from vofabrik.errors import UnknownNameError, UnsupportedJointError, UrdfError
 from vofabrik.robot import mesh_path
+from vofabrik.robot.capsules import Capsules
 from vofabrik.robot.contact_sample import always_in_contact
-from vofabrik.robot.model import Capsules
 
 _MOVING = ("revolute", "continuous")
 

@@ -22,22 +22,14 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from vofabrik.robot.cache import cache_dir
+from vofabrik.version import __version__
+
 #: Bump when the parsed chain's layout changes.
 FORMAT = 2
-ENV = "VOFABRIK_CACHE_DIR"
-
-
-def cache_dir() -> Path | None:
-    """The cache folder, or None when the cache is off."""
-    env = os.environ.get(ENV)
-    if env is not None:
-        return None if env.strip() in ("", "off") else Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "vofabrik" / "urdf"
 
 
 def _key(text: str, base_link: str | None, tip_link: str | None) -> str:
-    from vofabrik import __version__
 
     h = hashlib.sha256()
     for part in (str(FORMAT), __version__, repr(base_link), repr(tip_link), text):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vofabrik.robots import float_arm
+from vofabrik.robot.robots import float_arm
 from vofabrik.scene.obstacles import Box
 from vofabrik.scene.scene import Scene
 
@@ -81,7 +81,7 @@ def cavity(home: str = "extended") -> Scene:
 
     The default planner reaches every goal from both homes. VO-FABRIK's steps alone
     (``plan(scene, solver="vo-fabrik")``) stall in front of the opening from ``wrapped``; the
-    bridge fallback (``fallback="bridge"``, :mod:`vofabrik.bridge`) gets them through.
+    bridge fallback (``fallback="bridge"``, :mod:`vofabrik.planning.bridge`) gets them through.
     """
     arm = float_arm()
     return Scene(

@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vofabrik import robots
 from vofabrik.errors import (
     FileFieldError,
     InvalidInputError,
@@ -18,6 +17,7 @@ from vofabrik.errors import (
     UnknownNameError,
 )
 from vofabrik.goal import Goal
+from vofabrik.robot import robots
 from vofabrik.robot.model import Robot
 from vofabrik.scene.obstacles import (
     DEFAULT_CELL,
@@ -63,7 +63,7 @@ class SceneFileError(FileFieldError):
     """A scene file that cannot be used; the message names the file and the field."""
 
 
-class _Reader:
+class Reader:
     def __init__(self, source: str, base_dir: Path | None):
         self.source = source
         self.base_dir = base_dir
@@ -108,7 +108,7 @@ class _Reader:
         return p
 
 
-def _package_dirs(r: _Reader, value: object) -> list[Path]:
+def _package_dirs(r: Reader, value: object) -> list[Path]:
     """``package_dirs:``: a folder or a list of folders, relative to the scene file."""
     items = [value] if isinstance(value, str) else value
     if not isinstance(items, list) or not items:
@@ -127,7 +127,7 @@ def _package_dirs(r: _Reader, value: object) -> list[Path]:
     return out
 
 
-def _robot(r: _Reader, data: dict) -> tuple[Robot, str]:
+def _robot(r: Reader, data: dict) -> tuple[Robot, str]:
     spec = data.get("robot", "float_arm")
     if not isinstance(spec, str) or not spec:
         raise r.fail("robot", spec, "expected a built-in name or a URDF path")
@@ -159,7 +159,7 @@ def _robot(r: _Reader, data: dict) -> tuple[Robot, str]:
     return robot, spec
 
 
-def _start(r: _Reader, robot: Robot, value: object) -> np.ndarray:
+def read_start(r: Reader, robot: Robot, value: object) -> np.ndarray:
     if value is None:
         return np.clip(np.zeros(robot.n_joints), robot.lower, robot.upper)
     if isinstance(value, str):
@@ -183,7 +183,7 @@ def _start(r: _Reader, robot: Robot, value: object) -> np.ndarray:
     return q
 
 
-def _cloud_points(r: _Reader, field: str, path: Path) -> np.ndarray:
+def _cloud_points(r: Reader, field: str, path: Path) -> np.ndarray:
     from vofabrik.scene.cloud_io import NonFinite, PointFileError, load_points
 
     try:
@@ -195,7 +195,7 @@ def _cloud_points(r: _Reader, field: str, path: Path) -> np.ndarray:
 SENSOR_KEYS = {"frames", "rate", "voxel", "radius"}
 
 
-def _sensor(r: _Reader, value: object) -> Sensor:
+def _sensor(r: Reader, value: object) -> Sensor:
     """``sensor: {frames: [FILE, ...], rate: HZ}`` or ``frames: [{time: S, file: FILE}, ...]``."""
     from vofabrik.scene.cloud_io import PointFileError, finite_points, read_points
 
@@ -237,7 +237,7 @@ def _sensor(r: _Reader, value: object) -> Sensor:
     return sensor
 
 
-def _obstacle(r: _Reader, i: int, item: object) -> Obstacle:
+def _obstacle(r: Reader, i: int, item: object) -> Obstacle:
     f = f"obstacles[{i}]"
     if not isinstance(item, dict):
         raise r.fail(f, item, "expected a mapping")
@@ -296,7 +296,7 @@ def _obstacle(r: _Reader, i: int, item: object) -> Obstacle:
         raise r.fail(f"{f}.file", str(path), f"cannot read mesh: {exc}") from None
 
 
-def _goal(r: _Reader, i: int, item: object) -> np.ndarray | Goal:
+def read_goal(r: Reader, i: int, item: object) -> np.ndarray | Goal:
     """``goals[i]``: a point ``[x, y, z]``, or a mapping with a direction or an orientation."""
     f = f"goals[{i}]"
     if not isinstance(item, dict):
@@ -332,7 +332,7 @@ def _goal(r: _Reader, i: int, item: object) -> np.ndarray | Goal:
         ) from None
 
 
-def _checked_obstacle(r: _Reader, i: int, item: object) -> Obstacle:
+def _checked_obstacle(r: Reader, i: int, item: object) -> Obstacle:
     """:func:`_obstacle`, with the shape's own checks (e.g. the cover's size) named by field."""
     try:
         return _obstacle(r, i, item)
@@ -346,12 +346,12 @@ def _checked_obstacle(r: _Reader, i: int, item: object) -> Obstacle:
 
 def scene_from_dict(data: object, source: str = "<dict>", base_dir: Path | None = None) -> Scene:
     """Build a :class:`Scene` from parsed YAML; raises :class:`SceneFileError` naming the field."""
-    r = _Reader(source, base_dir)
+    r = Reader(source, base_dir)
     if not isinstance(data, dict):
         raise r.fail("(top level)", type(data).__name__, "expected a mapping of keys")
     r.keys("(top level)", data, TOP_KEYS)
     robot, ref = _robot(r, data)
-    start = _start(r, robot, data.get("start"))
+    start = read_start(r, robot, data.get("start"))
     raw_obs = data.get("obstacles", []) or []
     if not isinstance(raw_obs, list):
         raise r.fail("obstacles", raw_obs, "expected a list")
@@ -359,7 +359,7 @@ def scene_from_dict(data: object, source: str = "<dict>", base_dir: Path | None 
     raw_goals = data.get("goals")
     if not isinstance(raw_goals, list) or not raw_goals:
         raise r.fail("goals", raw_goals, "expected a non-empty list of [x, y, z]")
-    parsed = [_goal(r, i, g) for i, g in enumerate(raw_goals)]
+    parsed = [read_goal(r, i, g) for i, g in enumerate(raw_goals)]
     goals: Any = parsed
     if not any(isinstance(g, Goal) for g in parsed):
         goals = np.array(parsed)

@@ -27,7 +27,7 @@ import numpy as np
 
 from vofabrik.errors import InvalidInputError
 from vofabrik.robot.model import Robot
-from vofabrik.robots import snake_urdf
+from vofabrik.robot.robots import snake_urdf
 from vofabrik.scene.obstacles import Sphere
 from vofabrik.scene.scene import Scene, start_clearance, validate_start
 
@@ -112,7 +112,7 @@ class Snake:
         )
 
     def urdf(self) -> str:
-        """The arm's URDF text (see :func:`vofabrik.robots.snake_urdf`)."""
+        """The arm's URDF text (see :func:`vofabrik.robot.robots.snake_urdf`)."""
         return snake_urdf(
             self.n_joints,
             self.link_length,

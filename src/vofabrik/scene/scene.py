@@ -8,10 +8,10 @@ from functools import cached_property
 
 import numpy as np
 
-from vofabrik import safety
 from vofabrik.errors import InvalidInputError
 from vofabrik.goal import Goal
 from vofabrik.robot.model import Robot
+from vofabrik.safety import configuration as safety
 from vofabrik.scene.obstacles import Obstacle
 from vofabrik.scene.sensed import Sensor
 
@@ -85,8 +85,9 @@ class Scene:
         orientations: Per goal, its :class:`vofabrik.goal.Goal` when it carries a direction or
             an orientation, else None (``()``: none does).
         fallback: The global tip-path planner used when the local planner stalls at a goal
-            (``"rrt"``, see :mod:`vofabrik.fallback`), the bridge that plans the arm back out of
-            a passage (``"bridge"``, see :mod:`vofabrik.bridge`), or ``None`` for none.
+            (``"rrt"``, see :mod:`vofabrik.planning.fallback`), the bridge that plans the arm back
+            out of a passage (``"bridge"``, see :mod:`vofabrik.planning.bridge`), or ``None`` for
+            none.
         sensor: Sensed obstacles, polled before each step (:class:`~vofabrik.scene.sensed.Sensor`).
     """
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from vofabrik.errors import VofabrikError
 from vofabrik.metrics import figures
-from vofabrik.planner import plan
+from vofabrik.planning.planner import plan
 from vofabrik.scene.file import load_scene
 from vofabrik.scene.scene import Scene
 from vofabrik.sweep.spec import RunSpec, apply, content_key
@@ -108,7 +108,7 @@ def _error_row(spec: RunSpec, message: str, wall: float) -> RunRow:
 
 def _checked(scene: Scene, traj: Trajectory) -> tuple[str, float]:
     """The FCL check's safety verdict (goals are reported on their own) and its clearance [m]."""
-    from vofabrik.fcl_check import check
+    from vofabrik.safety.fcl import check
 
     report = check(scene, traj)
     unsafe = [v for v in report.violations if v.kind.value != "goal"]

@@ -21,7 +21,14 @@ import yaml
 
 from vofabrik.errors import InvalidInputError, JointLimitError
 from vofabrik.goal import Goal
-from vofabrik.scene.file import BUILTIN_SCENES, SceneFileError, _goal, _Reader, _start, load_scene
+from vofabrik.scene.file import (
+    BUILTIN_SCENES,
+    Reader,
+    SceneFileError,
+    load_scene,
+    read_goal,
+    read_start,
+)
 from vofabrik.scene.scene import Scene, validate_start
 
 TOP_KEYS = {"name", "scene", "scenes", "grid", "goal_sets", "overrides", "check"}
@@ -82,7 +89,7 @@ class Sweep:
     check: bool
 
 
-class _SweepReader(_Reader):
+class _SweepReader(Reader):
     def fail(self, field: str, value: object, reason: str) -> SweepFileError:
         return SweepFileError(self.source, field, value, reason)
 
@@ -190,7 +197,7 @@ def _read_goal(r: _SweepReader, field: str, item: dict) -> Goal | np.ndarray:
     """``item``, a goal mapping as in a scene file's ``goals``, read by the scene file's own
     reader; its errors name ``field`` instead of ``goals[0]``."""
     try:
-        return _goal(r, 0, item)
+        return read_goal(r, 0, item)
     except SceneFileError as exc:
         raise r.fail(exc.field.replace("goals[0]", field, 1), exc.value, exc.reason) from None
 
@@ -299,7 +306,7 @@ def apply(
     changes: dict[str, Any] = {k: v for k, v in overrides.items() if k != "start"}
     if "start" in overrides:
         try:
-            changes["start"] = _start(r, scene.robot, overrides["start"])
+            changes["start"] = read_start(r, scene.robot, overrides["start"])
         except SweepFileError as exc:
             raise r.fail(f"overrides.{exc.field}", exc.value, exc.reason) from None
         if isinstance(overrides["start"], dict):  # joints not named keep the scene's angles

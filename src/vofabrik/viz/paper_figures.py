@@ -24,8 +24,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Wedge
 
-from vofabrik import robots
 from vofabrik.geometry.intervals import free_piece, segment_interval
+from vofabrik.robot import robots
 from vofabrik.robot.model import Robot
 from vofabrik.viz import figures, shapes
 from vofabrik.viz.shapes import rgb01

@@ -171,7 +171,7 @@ class Viewer:
         verbose: bool = False,
     ) -> None:
         if planner is None:
-            from vofabrik.planner import plan
+            from vofabrik.planning.planner import plan
 
             planner = plan
         self.scene = scene

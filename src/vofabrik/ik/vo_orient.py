@@ -3,12 +3,12 @@
 A goal with an approach direction ``d`` fixes where the last joint must be: the *wrist*
 ``w = target - L_last d`` (the last link runs from the last joint's origin to the tip, length
 ``L_last``). The backward pass therefore places the tip at the target and the last joint at ``w``,
-then runs the deflecting pass of :mod:`vofabrik.vo` on the rest of the chain towards ``w``
+then runs the deflecting pass of :mod:`vofabrik.ik.vo` on the rest of the chain towards ``w``
 (extended FABRIK). The forward pass is VO-FABRIK's: every joint takes the admissible angle
 closest to the one the pulls want, inside the free piece of its range (limits ∩ rate bound minus
 the forbidden intervals of its link), so every configuration returned keeps the guarantees of
-:func:`vofabrik.vo.vo_solve`. The orientation only adds pulls: the wrist on the joints whose window
-does not reach it, and for a full orientation a point of the tip frame off its approach axis,
+:func:`vofabrik.ik.vo.vo_solve`. The orientation only adds pulls: the wrist on the joints whose
+window does not reach it, and for a full orientation a point of the tip frame off its approach axis,
 which fixes the roll.
 """
 
@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.fabrik import (
+from vofabrik.geometry.intervals import free_piece
+from vofabrik.ik.fabrik import (
     best_angle,
     joint_pull,
     joint_pulls,
@@ -25,15 +26,14 @@ from vofabrik.fabrik import (
     place_chain,
     place_joint,
 )
-from vofabrik.geometry.intervals import free_piece
-from vofabrik.robot.kinematics import compose
-from vofabrik.vo import (
+from vofabrik.ik.vo import (
     PAD,
-    _joint_intervals,
-    _lookahead_intervals,
-    _place_covers,
     backward_pass_deflect,
+    joint_intervals,
+    lookahead_intervals,
+    place_covers,
 )
+from vofabrik.robot.kinematics import compose
 
 
 @njit(cache=True)
@@ -50,7 +50,7 @@ def oriented_backward_pass(
 ) -> None:
     """Extended FABRIK backward pass: ``b[n] = target``, ``b[n - 1] = wrist``, then the rest.
 
-    The nodes before the wrist follow :func:`vofabrik.vo.backward_pass_deflect` towards
+    The nodes before the wrist follow :func:`vofabrik.ik.vo.backward_pass_deflect` towards
     ``wrist`` (links pushed off the inflated spheres). ``p``, ``b``: ``(n + 1, 3)`` [m].
     """
     n = lengths.shape[0]
@@ -92,7 +92,7 @@ def oriented_forward_pass(
     roll_goal,
     orient_weight,
 ) -> tuple[int, int]:
-    """:func:`vofabrik.vo.vo_forward_pass` with the tip's orientation pulling on every joint.
+    """:func:`vofabrik.ik.vo.vo_forward_pass` with the tip's orientation pulling on every joint.
 
     Besides the nodes of its window and the tip, each joint is pulled (weight ``orient_weight``)
     by the last joint's origin towards its place in ``b`` (the *wrist*: ``b[n - 1]`` holds
@@ -105,7 +105,7 @@ def oriented_forward_pass(
     T = np.empty((4, 4))
     blocked = 0
     jumps = 0
-    _place_covers(F, 0, cover_start, cover_local, cover_world)
+    place_covers(F, 0, cover_start, cover_local, cover_world)
     cand = np.empty(obs_c.shape[0], dtype=np.int64)
     buf = np.empty((8, 3))
     cover_max = 0.0
@@ -147,7 +147,7 @@ def oriented_forward_pass(
         amp = np.sqrt(sa * sa + sb * sb)
         if amp > 1e-15:
             want = np.arctan2(sb, sa + rest * amp)
-        count = _joint_intervals(
+        count = joint_intervals(
             T,
             axes[j],
             j + 1,
@@ -172,7 +172,7 @@ def oriented_forward_pass(
         )
         ok = False
         if j + 2 <= n:
-            more = _lookahead_intervals(
+            more = lookahead_intervals(
                 T,
                 axes[j],
                 F[j + 1],
@@ -204,7 +204,7 @@ def oriented_forward_pass(
             q[j] = best_angle(want, plo, phi, q_ref[j])
         p[j] = T[:3, 3]
         place_joint(T, axes[j], q[j], F[j + 1])
-        _place_covers(F, j + 1, cover_start, cover_local, cover_world)
+        place_covers(F, j + 1, cover_start, cover_local, cover_world)
     compose(F[n], origins[n], F[n + 1])
     p[n] = F[n + 1, :3, 3]
     return blocked, jumps
@@ -272,7 +272,7 @@ def oriented_solve(
 ):
     """VO-FABRIK IK towards a tip ``target`` with its last joint at ``wrist`` (and a roll).
 
-    Arguments as :func:`vofabrik.vo.vo_solve`, plus ``wrist`` (``target - L_last d`` [m]),
+    Arguments as :func:`vofabrik.ik.vo.vo_solve`, plus ``wrist`` (``target - L_last d`` [m]),
     ``roll_local`` (a point of the tip frame [m], zeros for no roll constraint), ``roll_goal``
     (where that point should be [m]), ``orient_weight`` (see :func:`oriented_forward_pass`) and
     ``stall`` (iterations without progress before stopping). The error minimised and returned is

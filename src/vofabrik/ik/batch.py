@@ -9,11 +9,11 @@ whatever the number of threads.
 * **Without a scene**, each query is :func:`vofabrik.solve_ik` (joint-limited FABRIK with its
   deterministic restarts, same tolerance and iteration cap): the batch returns exactly what calling
   ``solve_ik`` for each target in turn returns.
-* **With a scene**, each query is a VO-FABRIK IK (:func:`vofabrik.vo.vo_solve`, the planner's IK
+* **With a scene**, each query is a VO-FABRIK IK (:func:`vofabrik.ik.vo.vo_solve`, the planner's IK
   phase) against the scene's obstacle spheres (their positions at time 0) and the arm itself, with
   the scene's margin, each joint free over its whole range (the joint limits only: no speed limit,
   as there is no time step). It tries the solver's tip weights in turn from the query's start (and,
-  when the start is a straight chain, from the planner's bent seed, see :mod:`vofabrik.seed`) and
+  when the start is a straight chain, from the planner's bent seed, see :mod:`vofabrik.ik.seed`) and
   keeps the closest configuration that the exact capsule check finds clear by the margin. It is a
   configuration query, not a motion: the straight motion from the start to the result is *not*
   checked (plan a :class:`vofabrik.Scene` for that).
@@ -29,12 +29,13 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from vofabrik import fabrik, safety, seed, solver, vo
 from vofabrik.errors import InvalidInputError, JointLimitError
+from vofabrik.ik import fabrik, seed, solver, vo
+from vofabrik.ik.solver import IKStatus
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.robot.model import Robot
+from vofabrik.safety import configuration as safety
 from vofabrik.scene.scene import Scene
-from vofabrik.solver import IKStatus
 
 #: Status codes of :attr:`BatchResult.status`, in the order of :data:`STATUSES`.
 CONVERGED = 0
@@ -42,8 +43,9 @@ NOT_CONVERGED = 1
 UNREACHABLE = 2
 #: ``STATUSES[code]`` is the :class:`~vofabrik.IKStatus` of a code.
 STATUSES = (IKStatus.CONVERGED, IKStatus.NOT_CONVERGED, IKStatus.UNREACHABLE)
-#: Tip weights tried in turn by a query with a scene (see :data:`vofabrik.planner.TIP_WEIGHTS`):
-#: 4 uncoils an arm towards a far target, 0 lets a straight arm shorten along its line.
+#: Tip weights tried in turn by a query with a scene (see
+#: :data:`vofabrik.planning.settings.TIP_WEIGHTS`): 4 uncoils an arm towards a far target, 0 lets a
+#: straight arm shorten along its line.
 SCENE_TIP_WEIGHTS = (4.0, 0.0)
 #: Extra inflation of the obstacle spheres beyond the margin in a query with a scene [m].
 SCENE_SLACK = 1e-6

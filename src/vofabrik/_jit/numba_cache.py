@@ -21,7 +21,8 @@ import hashlib
 import os
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent
+#: The package's folder (this module lives in its ``_jit`` subpackage).
+PACKAGE = Path(__file__).resolve().parent.parent
 STAMP = PACKAGE / "__pycache__" / "numba-sources.stamp"
 
 

@@ -1,12 +1,12 @@
 """The step's near spheres, reused across steps while the arm stays close to where it was.
 
-Each planning step asks for the spheres within :data:`vofabrik.planner.NEAR` of the arm (the IK's
-obstacles, the tip's velocity obstacle, the motion check's candidates). A grid query answers it
-(:func:`vofabrik.safety.near_spheres_grid`), but the arm moves a few centimetres a step while the
-query looks 0.3 m around it. So the query is made once with a wider distance, ``distance + pad``,
-at a reference configuration, and each later step filters that superset with the exact test at
-its own configuration, for as long as no capsule's end points have moved more than ``pad`` from
-their reference places.
+Each planning step asks for the spheres within :data:`vofabrik.planning.settings.NEAR` of the arm
+(the IK's obstacles, the tip's velocity obstacle, the motion check's candidates). A grid query
+answers it (:func:`vofabrik.safety.configuration.near_spheres_grid`), but the arm moves a few
+centimetres a step while the query looks 0.3 m around it. So the query is made once with a wider
+distance, ``distance + pad``, at a reference configuration, and each later step filters that
+superset with the exact test at its own configuration, for as long as no capsule's end points have
+moved more than ``pad`` from their reference places.
 
 Why the filter gives the same set as a fresh query: a point of a capsule's axis segment moves by
 at most the larger of its end points' displacements (it is their convex combination), so a

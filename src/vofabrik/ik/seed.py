@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.kernel import kernel
+from vofabrik._jit.kernel import kernel
 from vofabrik.robot.kinematics import frames_into
 from vofabrik.robot.model import Robot
 
@@ -38,12 +38,12 @@ def is_straight_retraction(points: np.ndarray, target: np.ndarray) -> bool:
 
 def straight_line(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
     """``(base, unit direction, length)`` when ``points`` ``(n + 1, 3)`` lie on one line."""
-    ok, base, u, length = _straight_line(np.ascontiguousarray(points, dtype=np.float64))
+    ok, base, u, length = straight_line_fit(np.ascontiguousarray(points, dtype=np.float64))
     return (base, u, length) if ok else None
 
 
 @njit(cache=True)
-def _straight_line(points: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray, float]:
+def straight_line_fit(points: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray, float]:
     """:func:`straight_line`, compiled: ``(on one line, base, unit direction, length)``."""
     m = points.shape[0]
     base = points[0].copy()
@@ -166,7 +166,7 @@ def relaxed(q: np.ndarray, lo: np.ndarray, hi: np.ndarray, relax: float) -> np.n
     """``q`` ``(n,)`` [rad] relaxed towards the straight chain: joint ``j`` scaled by
     ``1 - |relax| (j + 1) / n`` (ramped towards the tip) when ``relax > 0``, by
     ``1 - |relax| (n - j) / n`` (towards the base) when negative, clipped to ``[lo, hi]``: the
-    seed of the planner's relaxed IK variants (:data:`vofabrik.planner.VARIANTS`)."""
+    seed of the planner's relaxed IK variants (:data:`vofabrik.planning.settings.VARIANTS`)."""
     n = q.shape[0]
     out = np.empty(n)
     a = abs(relax)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik.kernel import kernel
+from vofabrik._jit.kernel import kernel
 from vofabrik.robot.kinematics import compose, frames_into, origins_of, rotation_into
 
 TWO_PI = 2.0 * np.pi

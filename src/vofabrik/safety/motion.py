@@ -14,10 +14,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik._jit.kernel import kernel
 from vofabrik.geometry.distance import point_segment, segment_segment
-from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import frames, transform_points
-from vofabrik.safety import _capsule_lists, _pair_lower_bound, bounding_into, motion_bound
+from vofabrik.safety.configuration import (
+    bounding_into,
+    capsule_lists,
+    motion_bound,
+    pair_lower_bound,
+)
 
 
 @njit(cache=True)
@@ -273,7 +278,8 @@ def _start_values(geo, pairs, rate, need, out, bs):
 
     A capsule pair keeps its bounding-sphere bound when that is no less than the smallest so
     far and stays ``need`` clear over the whole motion at its rate. ``bs`` ``(capsules, 4)``:
-    scratch for the capsules' bounding spheres (:func:`vofabrik.safety.bounding_into`).
+    scratch for the capsules' bounding spheres
+    (:func:`vofabrik.safety.configuration.bounding_into`).
     """
     a, b, cap_r, c, obs_r = geo
     pi, pk, n_obs = pairs
@@ -287,7 +293,7 @@ def _start_values(geo, pairs, rate, need, out, bs):
     bounding_into(a, b, cap_r, bs)
     for p in range(n_obs, pi.shape[0]):
         i, k = pi[p], pk[p]
-        lb = _pair_lower_bound(bs, i, k)
+        lb = pair_lower_bound(bs, i, k)
         if lb >= best and lb - need >= rate[p]:
             out[p] = lb
             continue
@@ -340,7 +346,7 @@ def _next_values(geo, pairs, state, u_a, u_b, arg, out, bs):
         i, k = pi[p], pk[p]
         v = d_a[p] - rate[p] * span
         if p >= n_obs:
-            v = max(v, _pair_lower_bound(bs, i, k))
+            v = max(v, pair_lower_bound(bs, i, k))
         if _keep_bound(v, best, lim[p], fl[p], rate[p], safe[p], u_a, u_b):
             out[p] = v
             continue
@@ -476,10 +482,10 @@ def motion_reach(
 ):
     """How far the check of ``q0 → q1`` reaches from the arm at ``q0``: ``(bound, fits)``.
 
-    ``bound`` [m]: the whole-arm bound :func:`vofabrik.safety.motion_bound` (``reach``: per
-    joint, the chain's length beyond it); for static spheres, where that bound leaves the
-    ``near`` distance [m], the capsules' own travel (:func:`capsule_travel`) instead. ``fits``:
-    whether every sphere the check needs lies within ``near`` of the arm at ``q0``
+    ``bound`` [m]: the whole-arm bound :func:`vofabrik.safety.configuration.motion_bound`
+    (``reach``: per joint, the chain's length beyond it); for static spheres, where that bound
+    leaves the ``near`` distance [m], the capsules' own travel (:func:`capsule_travel`) instead.
+    ``fits``: whether every sphere the check needs lies within ``near`` of the arm at ``q0``
     (``2 bound + need + resolution``, or for static spheres ``bound + need``), so a list of the
     spheres within ``near`` serves the end check and the motion check as a new query would.
     """
@@ -567,7 +573,7 @@ def motion_clearance(
         for j in range(tab.shape[1]):
             tab[i, j] = min(tab[i, j], rel0[i, j] + acc[i, j])
     # capsule i and a sphere close in by at most travel[i] + the spheres' travel
-    start, idx = _capsule_lists(a, b, cap_r, c, obs_r, travel + (vmax * duration + need))
+    start, idx = capsule_lists(a, b, cap_r, c, obs_r, travel + (vmax * duration + need))
     pi, pk, n_obs, rate = _motion_pairs(cap_frame, self_check, start, idx, tab, obs_v, duration)
     pairs = (pi, pk, n_obs)
     P = pi.shape[0]

@@ -6,7 +6,7 @@ a locked decrement wherever its pruning pass cannot pair them up, which in loops
 mostly cannot. Measured with ``perf`` on this project's planner (2026-12-20, AMD EPYC): the
 ``lock incq`` / ``lock decq`` of numba's ``NRT_incref`` / ``NRT_decref`` took 21 % of a
 ``cavity-extended`` plan's time and 36 % of a ``cavity-wrapped`` one's; in the IK's FABRIK passes
-(:func:`vofabrik.vo.vo_solve`) about half (see ``docs/benchmarks.md``).
+(:func:`vofabrik.ik.vo.vo_solve`) about half (see ``docs/benchmarks.md``).
 
 :func:`kernel` compiles a function with numba's ``_nrt=False`` option, under which no reference is
 counted. Such a function must not allocate (``np.empty``, ``.copy()``, array arithmetic, a slice

@@ -21,7 +21,7 @@ goal, grown with a seeded generator, so the same input gives the same path bit f
 normal VO-FABRIK steps, so every configuration it outputs keeps every guarantee (limits, speed
 limits, clearance along the motion): the tree only says where the tip should go.
 
-Imports: this module uses :mod:`vofabrik.batch` and is used by :mod:`vofabrik.planner`.
+Imports: this module uses :mod:`vofabrik.ik.batch` and is used by :mod:`vofabrik.planning.planner`.
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vofabrik.batch import CONVERGED, solve_ik_batch
 from vofabrik.errors import InvalidInputError
+from vofabrik.ik.batch import CONVERGED, solve_ik_batch
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.scene.scene import Scene, SphereSet
 

@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from vofabrik.fabrik import best_angle, joint_pulls, node_lengths, place_chain, place_joint_into
+from vofabrik._jit.kernel import kernel
 from vofabrik.geometry.intervals import (
     RANGE_GAP,
     free_piece_into,
@@ -32,7 +32,7 @@ from vofabrik.geometry.intervals import (
     point_interval_in_range,
     segment_interval_in_range,
 )
-from vofabrik.kernel import kernel
+from vofabrik.ik.fabrik import best_angle, joint_pulls, node_lengths, place_chain, place_joint_into
 from vofabrik.robot.kinematics import compose
 
 #: Angular padding of every forbidden interval [rad].
@@ -60,7 +60,7 @@ def _rot(M: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def _place_covers(
+def place_covers(
     F: np.ndarray, f: int, cover_start: np.ndarray, cover_local: np.ndarray, out: np.ndarray
 ) -> None:
     fr = F[f]
@@ -313,7 +313,7 @@ _ANY_RANGE = np.array([1.0, 0.0, np.inf])
 
 
 @kernel
-def _joint_intervals(
+def joint_intervals(
     T,
     axis_local,
     f,
@@ -336,7 +336,7 @@ def _joint_intervals(
     n_cand,
     buf,
 ) -> int:
-    """:func:`_joint_intervals_rng` keeping every interval (for :mod:`vofabrik.vo_orient`)."""
+    """:func:`_joint_intervals_rng` keeping every interval (for :mod:`vofabrik.ik.vo_orient`)."""
     return _joint_intervals_rng(
         T,
         axis_local,
@@ -364,7 +364,7 @@ def _joint_intervals(
 
 
 @njit(cache=True)
-def _lookahead_intervals(
+def lookahead_intervals(
     T,
     axis_local,
     F_child,
@@ -384,7 +384,7 @@ def _lookahead_intervals(
     buf,
 ) -> int:
     """Add the intervals of the grandchild link (frame ``g``), held at its current angle, against
-    the spheres ``cand[:n_cand]``, keeping every interval (for :mod:`vofabrik.vo_orient`; the
+    the spheres ``cand[:n_cand]``, keeping every interval (for :mod:`vofabrik.ik.vo_orient`; the
     forward pass of this module takes only the spheres its range can reach, see
     :func:`_near_body`); returns the new count.
 
@@ -697,7 +697,7 @@ def vo_forward_pass(
 ) -> tuple[int, int]:
     """One VO-FABRIK forward pass.
 
-    Like :func:`vofabrik.fabrik.forward_pass`, with each joint's angle restricted to the free
+    Like :func:`vofabrik.ik.fabrik.forward_pass`, with each joint's angle restricted to the free
     piece of ``[lo[j], hi[j]]`` that holds ``q_ref[j]``, plus an optional pull of relative
     weight ``rest`` towards angle 0 (the straight chain; the planner leaves it at 0, as every
     weight tried made the cavity runs worse). When ``q_ref[j]`` is itself forbidden (the links
@@ -778,7 +778,7 @@ def _forward_pass(
     T = sc.T
     blocked = 0
     jumps = 0
-    _place_covers(F, 0, cover_start, cover_local, cover_world)
+    place_covers(F, 0, cover_start, cover_local, cover_world)
     ax = sc.ax
     buf = sc.buf
     starts = sc.starts
@@ -855,7 +855,7 @@ def _forward_pass(
         for r in range(3):
             p[j, r] = T[r, 3]
         place_joint_into(T, axes[j], q[j], F[j + 1], sc.R)
-        _place_covers(F, j + 1, cover_start, cover_local, cover_world)
+        place_covers(F, j + 1, cover_start, cover_local, cover_world)
     compose(F[n], origins[n], F[n + 1])
     for r in range(3):
         p[n, r] = F[n + 1, r, 3]
@@ -1073,7 +1073,7 @@ def vo_solve(
 
     ``q_ref`` is the configuration at the start of the step (its angles pick each joint's free
     piece); the iterations start from ``q_init`` (usually ``q_ref``; a bent seed breaks the
-    symmetry of a straight chain, see :func:`vofabrik.seed.straight_seed`). The passes stop at
+    symmetry of a straight chain, see :func:`vofabrik.ik.seed.straight_seed`). The passes stop at
     ``tol`` [m], at ``max_iter``, or after ``stuck`` passes in a row without a better safe
     configuration once there is one (``stuck >= max_iter``: never; see :func:`_iterate`).
 

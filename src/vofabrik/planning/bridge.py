@@ -10,7 +10,7 @@ can be paid out again. So, when the planner is blocked at a goal, :func:`plan_br
 1. finds a configuration with the tip at the goal: it plans there, with the planner's own steps,
    from each of the robot's named homes (and the zero configuration) that is clear in the scene;
 2. plans *backwards* from there: the planner's steps pull the tip towards where the arm is stuck,
-   choosing among the IK variants the least strained one (``_Run(relieve=True)``) so that the
+   choosing among the IK variants the least strained one (``Run(relieve=True)``) so that the
    slack spreads over the chain; this ends at a configuration ``R`` out of the passage;
 3. connects the stuck configuration to ``R`` through joint space with a seeded RRT-Connect
    (Kuffner & LaValle 2000) whose every edge passes the planner's motion check, shortcuts it,
@@ -23,8 +23,8 @@ exact, clearance by the margin along the motion), so the guarantees are those of
 Planning backwards in time needs a static scene: with moving obstacles the bridge declines. The
 generator's seed is fixed, so the same input gives the same result bit for bit.
 
-Imports: the planner imports this module; it takes the planner's run state and imports the
-planner's constants and classes inside its functions (no import cycle at load time).
+The planner (:mod:`vofabrik.planning.planner`) imports this module; this module imports the
+run (:mod:`vofabrik.planning.run`), never the planner.
 """
 
 from __future__ import annotations
@@ -34,13 +34,11 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # pragma: no cover
-    from vofabrik.planner import _Run
-
+from vofabrik.planning.run import Run
+from vofabrik.planning.settings import STALL_STEPS
 
 #: Samples per connection segment for the tip's path length when cutting it into steps.
 RETIME_SAMPLES = 64
@@ -133,12 +131,10 @@ def _failed(status: BridgeStatus, reason: str, n: int) -> BridgeResult:
     return BridgeResult(status, empty, np.empty(0), np.empty(0, dtype=np.int64), reason)
 
 
-def walk(run: _Run, q: np.ndarray, goal: np.ndarray, t: float, max_steps: int) -> list[np.ndarray]:
+def walk(run: Run, q: np.ndarray, goal: np.ndarray, t: float, max_steps: int) -> list[np.ndarray]:
     """The planner's steps from ``q`` towards ``goal`` (static scene, time ``t``), until the tip
-    is within the tolerance, the planner stalls as :func:`vofabrik.planner.plan` would call it,
-    or ``max_steps``; the configurations visited, ``q`` first."""
-    from vofabrik.planner import STALL_STEPS
-
+    is within the tolerance, the planner stalls as :func:`vofabrik.plan` would call it, or
+    ``max_steps``; the configurations visited, ``q`` first."""
     path = [np.array(q, dtype=np.float64)]
     best, since = math.inf, 0
     for _ in range(max_steps):
@@ -160,7 +156,7 @@ def walk(run: _Run, q: np.ndarray, goal: np.ndarray, t: float, max_steps: int) -
     return path
 
 
-def _seeds(run: _Run) -> list[np.ndarray]:
+def _seeds(run: Run) -> list[np.ndarray]:
     """The robot's homes by name, then the zero configuration, those clear in the scene."""
     from vofabrik.scene.scene import start_clearance
 
@@ -175,7 +171,7 @@ def _seeds(run: _Run) -> list[np.ndarray]:
     return out
 
 
-def _with_start(run: _Run, q: np.ndarray):
+def _with_start(run: Run, q: np.ndarray):
     from dataclasses import replace
 
     return replace(run.scene, start=q)
@@ -216,11 +212,11 @@ class _Tree:
         return out
 
 
-def _edge_ok(run: _Run, a: np.ndarray, b: np.ndarray, t: float) -> bool:
+def _edge_ok(run: Run, a: np.ndarray, b: np.ndarray, t: float) -> bool:
     return run.motion(a, b, t, None)[0]
 
 
-def _extend(run: _Run, tree: _Tree, q: np.ndarray, step: float, t: float) -> tuple[int, bool]:
+def _extend(run: Run, tree: _Tree, q: np.ndarray, step: float, t: float) -> tuple[int, bool]:
     """Grow ``tree`` one edge towards ``q``: (new node or -1, whether it is ``q``)."""
     i = tree.nearest(q)
     near = tree.node(i)
@@ -233,7 +229,7 @@ def _extend(run: _Run, tree: _Tree, q: np.ndarray, step: float, t: float) -> tup
 
 
 def connect(
-    run: _Run,
+    run: Run,
     a: np.ndarray,
     b: np.ndarray,
     t: float,
@@ -272,7 +268,7 @@ def connect(
     return _shortcut(run, path, t)
 
 
-def _shortcut(run: _Run, path: list[np.ndarray], t: float) -> list[np.ndarray]:
+def _shortcut(run: Run, path: list[np.ndarray], t: float) -> list[np.ndarray]:
     """From each kept node, jump to the farthest later node the motion check allows."""
     out = [path[0]]
     i = 0
@@ -285,7 +281,7 @@ def _shortcut(run: _Run, path: list[np.ndarray], t: float) -> list[np.ndarray]:
     return out
 
 
-def _retime(run: _Run, path: list[np.ndarray]) -> list[np.ndarray]:
+def _retime(run: Run, path: list[np.ndarray]) -> list[np.ndarray]:
     """Cut ``path``'s straight joint segments into steps within each joint's change per step
     and the tip's step bound (measured between the steps' end configurations)."""
     out: list[np.ndarray] = []
@@ -308,7 +304,7 @@ def _retime(run: _Run, path: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def plan_bridge(
-    run: _Run,
+    run: Run,
     q: np.ndarray,
     goal: np.ndarray,
     t: float,
@@ -330,8 +326,6 @@ def plan_bridge(
     Returns:
         A :class:`BridgeResult`; algorithmic failures are its status, never an exception.
     """
-    from vofabrik.planner import _Run
-
     settings = settings or BridgeSettings()
     n = run.robot.n_joints
     if len(run.arr.moving):
@@ -349,7 +343,7 @@ def plan_bridge(
     # keeping the slack spread; 3. after each, try to connect the stuck configuration to the
     # end of the backward plan through joint space (farther from the passage is easier): a
     # short search at each in turn first, then the full one (BridgeSettings.probe)
-    back_run = _Run(run.scene, run.res, relieve=True)
+    back_run = Run(run.scene, run.res, relieve=True)
     back = [there]
     ends: list[int] = []  # where the backward plan reached each retreat point: back[:end]
     targets = [run.tip(q), *retreat]

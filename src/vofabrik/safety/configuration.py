@@ -2,7 +2,7 @@
 
 These use the arm's exact capsules (not the sphere covers the solver plans with) against the
 obstacle spheres. The check of the motion between two configurations is
-:mod:`vofabrik.motion_check`; the independent check with FCL lives in :mod:`vofabrik.check`.
+:mod:`vofabrik.safety.motion`; the independent check with FCL lives in :mod:`vofabrik.check`.
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from vofabrik._jit.kernel import kernel
 from vofabrik.geometry.distance import point_segment, segment_segment
 from vofabrik.geometry.sweep import bounding, keep_marked, mark_near, near_test, rows
-from vofabrik.kernel import kernel
 from vofabrik.robot.kinematics import frames, transform_points
 
 #: Slack on the bounding-sphere lower bound of a capsule pair's distance [m] (covers rounding).
@@ -41,7 +41,7 @@ def bounding_into(a: np.ndarray, b: np.ndarray, cap_r: np.ndarray, out: np.ndarr
 
 
 @njit(cache=True, inline="always")
-def _pair_lower_bound(bs: np.ndarray, i: int, k: int) -> float:
+def pair_lower_bound(bs: np.ndarray, i: int, k: int) -> float:
     """A lower bound on the surface distance of capsules ``i`` and ``k`` (bounding spheres)."""
     e0, e1, e2 = bs[k, 0] - bs[i, 0], bs[k, 1] - bs[i, 1], bs[k, 2] - bs[i, 2]
     return np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - bs[i, 3] - bs[k, 3] - _BOUND_SLACK
@@ -82,7 +82,7 @@ def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, self_check, q, obs_
         for k in range(i + 1, m):
             if not self_check[i, k]:
                 continue
-            if _pair_lower_bound(bs, i, k) >= best:
+            if pair_lower_bound(bs, i, k) >= best:
                 continue  # the pair cannot be closer than the best so far
             d = segment_segment(a[i], b[i], a[k], b[k]) - cap_r[i] - cap_r[k]
             if d < best:
@@ -111,7 +111,7 @@ def motion_substeps(
 
 
 @njit(cache=True)
-def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
+def capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
     """Per capsule ``i``, the spheres whose surface is within ``slack[i]`` of it (CSR)."""
     m = cap_r.shape[0]
     n = obs_c.shape[0]
@@ -129,7 +129,7 @@ def _capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
 
 @kernel
 def _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx, rows) -> int:
-    """:func:`_capsule_lists` into ``start`` ``(m + 1,)`` (zeros) and ``idx``; the count.
+    """:func:`capsule_lists` into ``start`` ``(m + 1,)`` (zeros) and ``idx``; the count.
 
     ``rows``: the spheres' coordinates as rows ``xs, ys, zs`` ``(n,)`` and scratch ``hit``
     ``(n,)`` bool, ``cand`` ``(n,)`` int64. Per capsule, its bounding sphere's test of every

@@ -1,14 +1,14 @@
 """The planner's usual step in one compiled call.
 
 Most steps of a run in a static scene go the same way: the near spheres come from the superset kept
-across steps (:mod:`vofabrik.near`, made anew when stale), the chain is not straight, and the
-tip's first admissible velocity (:func:`vofabrik.tip_vo.first_velocity`) does, at full length or
-a shorter step, with one of the IK variants (tip weight, relaxation of the seed; the unrelaxed
-ones started from the step's start or, while the chain retracts along the line it was straight
-on, from the warm start's scaled bend): the IK finds a configuration that passes the step's
+across steps (:mod:`vofabrik.planning.near`, made anew when stale), the chain is not straight, and
+the tip's first admissible velocity (:func:`vofabrik.planning.tip_vo.first_velocity`) does, at full
+length or a shorter step, with one of the IK variants (tip weight, relaxation of the seed; the
+unrelaxed ones started from the step's start or, while the chain retracts along the line it was
+straight on, from the warm start's scaled bend): the IK finds a configuration that passes the step's
 tests and its motion passes the check against those near spheres. :func:`first_velocity_step`
 makes those tries, in the planner's order, with the same kernels on the same arrays and the same
-scalar arithmetic as the planner's Python code (:meth:`vofabrik.planner._Run._solve_step`), so
+scalar arithmetic as the planner's Python code (:meth:`vofabrik.planning.run.Run._solve_step`), so
 its result is that code's result, bit for bit; it only saves the interpreter's work between the
 kernels. Wherever the step leaves that path it returns :data:`LEAVE` and the planner computes the
 step as before, from its start, except the IK tries solved here: the planner takes their results
@@ -20,11 +20,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vofabrik import motion_check, safety, tip_vo, vo
-from vofabrik.kernel import kernel
-from vofabrik.near import capsule_segments, filter_superset
+from vofabrik._jit.kernel import kernel
+from vofabrik.ik import vo
+from vofabrik.ik.seed import on_line, relaxed, straight_line_fit, warm_guess
+from vofabrik.planning import tip_vo
+from vofabrik.planning.near import capsule_segments, filter_superset
 from vofabrik.robot.kinematics import points
-from vofabrik.seed import _straight_line, on_line, relaxed, warm_guess
+from vofabrik.safety import configuration as safety
+from vofabrik.safety import motion as motion_check
 
 #: :func:`first_velocity_step`'s outcomes: the step moved; the step left the usual path.
 MOVED = 0
@@ -111,14 +114,15 @@ def first_velocity_step(
     warm start's ratio)`` [s, m/s, m, ...]; ``iter_params``: ``(IK iterations, pull window, the
     stuck passes after which a try gives up)``; ``variants`` ``(v, 2)``: the IK variants, (tip
     weight, relaxation), and ``scales`` ``(s,)`` the step fractions, tried for each fraction in
-    turn (:data:`vofabrik.planner.VARIANTS`, :data:`vofabrik.planner.STEP_SCALES`). ``ref_a,
-    ref_b, superset``: the near cache (:class:`vofabrik.planner._NearCache`), if ``have_cache``;
-    with ``direct`` (and no valid cache) the near spheres are queried directly from the grid
-    (:meth:`vofabrik.planner._Run.direct_near`); otherwise, when the cache is absent or stale, a
-    new one is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
-    :class:`vofabrik.planner._Arrays`), as :meth:`vofabrik.planner._Run.step_near` makes it.
-    ``warm``: the unrelaxed IK tries start from the warm start of a chain retracting along the
-    line it was straight on (:meth:`vofabrik.planner._Run.warm_start` without extrapolation:
+    turn (:data:`vofabrik.planning.settings.VARIANTS`,
+    :data:`vofabrik.planning.settings.STEP_SCALES`). ``ref_a, ref_b, superset``: the near cache
+    (:class:`vofabrik.planning.queries.NearCache`), if ``have_cache``; with ``direct`` (and no
+    valid cache) the near spheres are queried directly from the grid
+    (:meth:`vofabrik.planning.run.Run.direct_near`); otherwise, when the cache is absent or stale,
+    a new one is made from the grid (``grid_*``, ``static_r_max``, ``moving``:
+    :class:`vofabrik.planning.arrays.Arrays`), as :meth:`vofabrik.planning.run.Run.step_near` makes
+    it. ``warm``: the unrelaxed IK tries start from the warm start of a chain retracting along the
+    line it was straight on (:meth:`vofabrik.planning.run.Run.warm_start` without extrapolation:
     ``q_prev`` the last step's start, ``q_line`` and ``line_*`` the line), else from ``q``.
 
     Returns:
@@ -171,7 +175,7 @@ def first_velocity_step(
     lo = np.maximum(lower, q - rate)
     hi = np.minimum(upper, q + rate)
     pts = points(origins, axes, q)
-    straight = _straight_line(pts)[0]
+    straight = straight_line_fit(pts)[0]
     if straight:
         return none  # the straight chain's seeded IK
     n = axes.shape[0]
@@ -261,8 +265,8 @@ def _seed(
     origins, axes, q, lo, hi, tip, target, relax, warm, warm_ratio, q_prev, q_line,
     line_base, line_u, line_length,
 ):  # fmt: skip
-    """The first chain of an IK try, as :meth:`vofabrik.planner._Run.ik` picks it for a chain
-    that is not straight: ``q`` relaxed by ``relax`` (:func:`vofabrik.seed.relaxed`), else the
+    """The first chain of an IK try, as :meth:`vofabrik.planning.run.Run.ik` picks it for a chain
+    that is not straight: ``q`` relaxed by ``relax`` (:func:`vofabrik.ik.seed.relaxed`), else the
     warm start's guess while ``warm`` (the chain retracting along its line), else ``q``."""
     if relax != 0.0:
         return relaxed(q, lo, hi, relax)

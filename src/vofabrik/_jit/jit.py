@@ -1,7 +1,7 @@
 """What numba compiles and how long it takes: a clock without it, and a progress line.
 
 numba compiles a kernel the first time it is called with new argument types, unless its cache
-holds it (``cache=True``; see :mod:`vofabrik.numba_cache`); the first run of a fresh install
+holds it (``cache=True``; see :mod:`vofabrik._jit.numba_cache`); the first run of a fresh install
 compiles every kernel it reaches, about a minute's work. This module listens to numba's events
 (:mod:`numba.core.event`) from its import on:
 

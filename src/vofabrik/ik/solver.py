@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vofabrik import fabrik, vo_orient
 from vofabrik import goal as goals
 from vofabrik.errors import InvalidInputError
+from vofabrik.ik import fabrik, vo_orient
 from vofabrik.robot.model import Robot
 
 #: Nodes after each joint that pull on it in the forward pass, and the extra weight of the tip

@@ -1,0 +1,1 @@
+"""Numba plumbing: the kernel decorator, compile-time accounting and the cache guard."""

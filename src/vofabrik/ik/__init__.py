@@ -1,0 +1,2 @@
+"""Inverse kinematics: FABRIK, the VO-FABRIK passes (position and oriented), seeds, the single
+solve and the batch."""
