@@ -187,12 +187,10 @@ def _setup(run, q, t=0.0):
     return run.setup(q, t, run.near(q, t, NEAR))
 
 
-@pytest.mark.parametrize("extrapolate", [False, True])
-def test_warm_start_stays_in_the_step_range_or_is_the_start(monkeypatch, extrapolate):
+def test_warm_start_stays_in_the_step_range_or_is_the_start():
     """Whatever the last motion, the warm start is inside the step's range; it differs from the
-    start only for a candidate (the extrapolation when switched on, or the scaled bend) that
+    start only for the scaled bend, when it
     lands within WARM_RATIO of the start's distance."""
-    monkeypatch.setattr(planning_run, "WARM_EXTRAPOLATE", extrapolate)
     scene = vofabrik.load_scene("cavity-extended")
     run = Run(scene, RESOLUTION)
     q0 = np.array(scene.start, dtype=float)
@@ -227,10 +225,8 @@ def test_warm_start_stays_in_the_step_range_or_is_the_start(monkeypatch, extrapo
             assert np.allclose(ex, np.clip(q_next, st.lo, st.hi), atol=1e-12)
             q_line, (base, u, length) = run._line  # the chain was straight at q0
             bend = seed.scaled_bend(q_line, base, u, length, q1, tip, target, st.lo, st.hi)
-            assert (extrapolate and np.array_equal(g, ex)) or np.array_equal(g, bend)
+            assert np.array_equal(g, bend)
     assert kept > 10, kept
-    if extrapolate:  # the predictions near their tip's target are taken
-        assert taken > 10, taken
 
 
 def test_warm_start_depends_only_on_the_run_so_far():

@@ -113,7 +113,7 @@ def test_experiment_figures_next_to_the_table(tmp_path):
 
 def test_experiment_without_matplotlib_names_the_extra_to_install(tmp_path, monkeypatch, capsys):
     def missing(module):
-        raise cli.MissingExtraError("matplotlib")
+        raise cli.missing_viz("matplotlib")
 
     monkeypatch.setattr(cli, "_viz", missing)
     cli._experiment_figures(tmp_path, [])

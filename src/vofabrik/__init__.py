@@ -1,7 +1,5 @@
 """vofabrik: collision-free IK and motion planning for hyper-redundant arms (VO-FABRIK)."""
 
-from typing import Any
-
 # first: clears numba's caches if a source changed (vofabrik._jit.numba_cache), before any
 # kernel runs
 from vofabrik._jit import numba_cache  # noqa: F401  (imported for that effect)
@@ -16,27 +14,25 @@ from vofabrik.errors import (
 from vofabrik.goal import Goal
 from vofabrik.ik.batch import BatchResult, solve_ik_batch
 from vofabrik.ik.solver import IKResult, IKStatus, solve_ik
+from vofabrik.planning.bridge import BridgeSettings
+from vofabrik.planning.fallback import RRT
 from vofabrik.planning.planner import plan
 from vofabrik.robot import Capsules, Robot, robots
+from vofabrik.safety.fcl import CheckReport, check
 from vofabrik.scene import Box, Capsule, Mesh, PointCloud, Scene, SceneFileError, Sphere, load_scene
 from vofabrik.scene.cloud_io import PointFileError, load_points
 from vofabrik.scene.sensed import Sensor
 from vofabrik.trajectory import GoalMethod, GoalStatus, StepStatus, Trajectory, TrajectoryFileError
 from vofabrik.version import __version__
 
-
-def check(scene: Scene, trajectory: Trajectory, **kwargs: Any) -> Any:
-    """The independent FCL check (:func:`vofabrik.safety.fcl.check`; needs ``vofabrik[check]``)."""
-    from vofabrik.safety.fcl import check as _check
-
-    return _check(scene, trajectory, **kwargs)
-
-
 __all__ = [
+    "RRT",
     "BatchResult",
     "Box",
+    "BridgeSettings",
     "Capsule",
     "Capsules",
+    "CheckReport",
     "Goal",
     "GoalMethod",
     "GoalStatus",

@@ -22,7 +22,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from vofabrik.errors import InvalidInputError, UnknownNameError, VofabrikError
+from vofabrik.errors import (
+    InvalidInputError,
+    MissingExtraError,
+    UnknownNameError,
+    VofabrikError,
+)
 from vofabrik.ik.solver import solve_ik
 from vofabrik.robot import robots
 from vofabrik.robot.model import Robot
@@ -264,17 +269,13 @@ class _Bars:
             self.bar = None
 
 
-class MissingExtraError(VofabrikError):
-    """A command needs the optional ``viz`` extra, which is not installed: ``module`` is the
-    missing module."""
+def missing_viz(module: str) -> MissingExtraError:
+    """The error of a command that needs the optional ``viz`` extra (``module`` is missing)."""
+    from vofabrik.viz import INSTALL_HINT
 
-    def __init__(self, module: str) -> None:
-        from vofabrik.viz import INSTALL_HINT
-
-        self.module = module
-        super().__init__(
-            f"this command needs the viz extra ({module} is not installed): {INSTALL_HINT}"
-        )
+    return MissingExtraError(
+        f"this command needs the viz extra ({module} is not installed): {INSTALL_HINT}", module
+    )
 
 
 def _viz(module: str):
@@ -288,7 +289,7 @@ def _viz(module: str):
     except ImportError as exc:
         if not missing_extra(exc):
             raise
-        raise MissingExtraError(str(exc.name)) from None
+        raise missing_viz(str(exc.name)) from None
 
 
 def _experiment_figures(out, runs) -> None:

@@ -131,6 +131,15 @@ class SrdfError(VofabrikError, ValueError):
         self.element = element
 
 
+class MissingExtraError(VofabrikError):
+    """An optional extra (``viz``, ``sweep``'s Parquet or Ray) is needed but not installed;
+    ``module`` is the missing module ("" when not known)."""
+
+    def __init__(self, message: str, module: str = "") -> None:
+        self.module = module
+        super().__init__(message)
+
+
 class AllowedCollisionWarning(UserWarning):
     """Link pairs were found in contact at every sampled configuration and are not checked
     (a robot loaded without an SRDF); the message lists them."""

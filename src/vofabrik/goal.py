@@ -243,16 +243,6 @@ class Goal:
         return None if self.orientation is None else quaternion_matrix(self.orientation)
 
 
-def as_goal(value: object, field: str = "goal") -> Goal:
-    """A :class:`Goal` from a Goal or a plain ``[x, y, z]``; errors name ``field``."""
-    if isinstance(value, Goal):
-        return value
-    try:
-        return Goal(value)  # type: ignore[arg-type]
-    except InvalidInputError as exc:
-        raise InvalidInputError(field, value, str(exc).split(": ", 1)[-1]) from None
-
-
 # ---- the tip's frame on a robot ---------------------------------------------------------------
 
 

@@ -17,7 +17,6 @@ from vofabrik.planning.sensing import Sensing
 from vofabrik.planning.settings import (
     ORIENT_WEIGHT,
     PULL_WINDOW,
-    REST,
     STALL_STEPS,
     STEP_ITERATIONS,
     STEP_SCALES,
@@ -94,7 +93,7 @@ class OrientedRun(Run):
             PULL_WINDOW,
             tip_weight,
             ORIENT_WEIGHT,
-            REST,
+            0.0,  # no pull towards the straight chain
             cm.item_start,
             cm.item_kind,
             cm.item_vec,

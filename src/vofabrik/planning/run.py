@@ -13,14 +13,12 @@ from vofabrik.planning.settings import (
     NEAR,
     PULL_WINDOW,
     RELIEF_PROGRESS,
-    REST,
     STEP_ITERATIONS,
     STEP_SCALES,
     STEP_STUCK,
     STEP_TOLERANCE,
     TIP_WEIGHTS,
     VARIANTS,
-    WARM_EXTRAPOLATE,
     WARM_RATIO,
 )
 from vofabrik.scene.scene import Scene
@@ -44,7 +42,7 @@ class Run(RunQueries):
             [
                 self.ts, scene.max_speed, scene.margin, self.berth, self.tip_step, self.tip_gap,
                 cm.tip_radius, self.inflate, self.need, self.res, NEAR, near_.PAD,
-                STEP_TOLERANCE, REST, WARM_RATIO,
+                STEP_TOLERANCE, 0.0, WARM_RATIO,
             ],
             dtype=np.float64,
         )  # fmt: skip
@@ -62,7 +60,7 @@ class Run(RunQueries):
             self._line = (np.array(q, dtype=np.float64), st.straight)
         elif relax != 0.0:
             q_init = seed.relaxed(q, lo, hi, relax)
-        elif self._prior is not None and (WARM_EXTRAPOLATE or self._line is not None):
+        elif self._prior is not None and self._line is not None:
             q_init = self.warm_start(st, self._prior, target)
         return vo.vo_solve(
             r.origins,
@@ -77,7 +75,7 @@ class Run(RunQueries):
             STEP_STUCK,
             PULL_WINDOW,
             tip_weight,
-            REST,
+            0.0,  # no pull towards the straight chain
             cm.item_start,
             cm.item_kind,
             cm.item_vec,
@@ -98,12 +96,11 @@ class Run(RunQueries):
         """The IK's first chain for the step ``st`` towards ``target``, after a step from
         ``q_prev`` to ``st.q`` (:func:`vofabrik.ik.seed.warm_guess`).
 
-        The candidates: the last step's motion repeated (if :data:`WARM_EXTRAPOLATE`) and, when
-        ``target`` lies on the line along which the chain was last straight, its bend scaled to
-        the step's shortening. The one whose tip lies closest to ``target`` is taken if that is
-        within :data:`WARM_RATIO` of the start's distance; otherwise ``st.q``. Deterministic (a
-        function of the run so far); it sets only where FABRIK's passes begin, not the free
-        pieces, range or checks of the step.
+        The candidate, when ``target`` lies on the line along which the chain was last straight:
+        its bend scaled to the step's shortening. It is taken if its tip lies within
+        :data:`WARM_RATIO` of the start's distance; otherwise ``st.q``. Deterministic (a function
+        of the run so far); it sets only where FABRIK's passes begin, not the free pieces, range
+        or checks of the step.
         """
         r = self.robot
         q_line, (base, u, length) = EMPTY, (ZERO3, ZERO3, 0.0)
@@ -112,9 +109,7 @@ class Run(RunQueries):
             if not seed.on_line(base, u, length, st.points[-1]):
                 # the tip has left the line: the retraction is over (a cheaper step from now on)
                 self._line = None
-                q_line, (base, u, length) = EMPTY, (ZERO3, ZERO3, 0.0)
-                if not WARM_EXTRAPOLATE:
-                    return st.q
+                return st.q
         return seed.warm_guess(
             r.origins,
             r.axes,
@@ -125,7 +120,7 @@ class Run(RunQueries):
             st.points[-1],
             target,
             WARM_RATIO,
-            WARM_EXTRAPOLATE,
+            False,  # no extrapolation of the last step's motion
             q_line,
             base,
             u,
@@ -212,8 +207,6 @@ class Run(RunQueries):
         cache, a = self._near_cache, self.arr
         if not FAST or self.relieve or len(a.moving):
             return None, ()
-        if WARM_EXTRAPOLATE and self._prior is not None:
-            return None, ()  # the IK would start from the extrapolating warm start's guess
         line, warm = self._line, self._prior is not None and self._line is not None
         q_line, (base, u, length) = (EMPTY, (ZERO3, ZERO3, 0.0)) if line is None else line
         have = cache is not None and cache.arr is a

@@ -19,18 +19,9 @@ VARIANTS = ((0.0, 0.0), (4.0, 0.0), (0.0, 0.1), (4.0, 0.25), (0.0, -0.1), (4.0, 
 #: start when the prediction's tip is within this fraction of the tip's distance to the step's
 #: target (0: never); see :meth:`Run.warm_start` and ``docs/algorithm.md``.
 WARM_RATIO = 0.2
-#: Whether the warm start also tries the last step's motion repeated (off: only the scaled bend
-#: of a straight chain's retraction). Measured in ``docs/algorithm.md``: on ``cavity-extended``
-#: it nearly halves the IK iterations again (183 against 318) and puts the median step at one
-#: iteration, but moves the joints more (smoothness 0.00179 against 0.00164 rad) and changes the
-#: outcome of scenes the planner only just solves (sphere-on-path, the dropping blob of
-#: ``tests/test_sensed.py``) with the ratio; so it is left off.
-WARM_EXTRAPOLATE = False
 #: Whether a step first tries the usual path in one compiled call
 #: (:mod:`vofabrik.planning.fast_step`; the same result, bit for bit, as without it).
 FAST = True
-#: Relative pull of every joint towards the straight chain (see ``vo.vo_forward_pass``).
-REST = 0.0
 #: Extra clearance the tip's VO keeps, as a fraction of the last link's length [m/m] (the
 #: longest link's, 0.29 m, blocked the 6-joint arm's tip from swinging round a sphere that the
 #: wrist clears easily; on a snake the two are the same length).

@@ -90,26 +90,6 @@ def clearance(origins, axes, cap_frame, cap_a, cap_b, cap_r, self_check, q, obs_
     return best, kind, bi, bk
 
 
-@kernel
-def motion_substeps(
-    q0: np.ndarray,
-    q1: np.ndarray,
-    reach: np.ndarray,
-    obs_speed: float,
-    duration: float,
-    resolution: float,
-) -> int:
-    """Sub-steps for the straight joint motion ``q0 → q1`` so no point moves > ``resolution``.
-
-    A point of the arm moves at most ``Σ |Δq_j| reach_j`` over the motion, obstacles at most
-    ``obs_speed × duration``.
-    """
-    disp = obs_speed * duration
-    for j in range(q0.shape[0]):
-        disp += abs(q1[j] - q0[j]) * reach[j]
-    return max(1, int(np.ceil(disp / resolution)))
-
-
 @njit(cache=True)
 def capsule_lists(a, b, cap_r, obs_c, obs_r, slack):
     """Per capsule ``i``, the spheres whose surface is within ``slack[i]`` of it (CSR)."""

@@ -380,17 +380,79 @@ def check(
     coal, pin = _import()
     robot = scene.robot
     res = resolution if resolution is not None else (scene.margin / 4.0 or 0.001)
-    violations: list[Violation] = []
-
-    def add(kind: ViolationKind, at: float, detail: str) -> None:
-        if sum(v.kind is kind for v in violations) < 50:  # the first 50 of each kind
-            violations.append(Violation(kind, at, detail))
-
     if tuple(trajectory.joint_names) != tuple(robot.joint_names):
         raise VofabrikError(
             f"trajectory joints {list(trajectory.joint_names)} differ from the scene's robot "
             f"{list(robot.joint_names)}"
         )
+    found = _Violations()
+    _check_points(scene, trajectory, found.add)
+    sensor = sensor if sensor is not None else scene.sensor
+    step_frames = _sensor_frames(sensor, trajectory, found.add)
+    sampler = _Sampler(coal, pin, scene, reach, found.add, progress)
+    Q, T = trajectory.positions, trajectory.times
+    sets = _FrameSets(coal, sampler.obs, sensor, step_frames, T)
+    n_subs = _sub_steps(sampler, Q, T, res)
+    total = len(Q) + sum(n - 1 for n in n_subs)
+    if not total <= max_samples:
+        raise VofabrikError(
+            f"checking this trajectory at {res} m resolution needs {total:.3g} configurations, "
+            f"more than max_samples={max_samples} (is some link geometry far from its joint?)"
+        )
+    sampler.total = int(total)
+    arm = sampler.arm
+    tips, dirs, rots = [], [], []
+    for k in range(len(Q)):
+        arm.set(Q[k])
+        pts_k = arm.joint_points()
+        tips.append(pts_k[-1])
+        dirs.append(pts_k[-1] - pts_k[-2])
+        rots.append(arm.tip_rotation())
+        sampler.sample(Q[k], T[k], k, sets.at(k, within=False))
+        if k == len(Q) - 1:
+            break
+        n_sub = int(n_subs[k])
+        within = sets.at(k, within=True)
+        for s in range(1, n_sub):
+            u = s / n_sub
+            sampler.sample(
+                Q[k] + u * (Q[k + 1] - Q[k]), T[k] + u * (T[k + 1] - T[k]), k + u, within
+            )
+    if progress is not None:
+        progress(sampler.samples, int(total))
+    reached, angles = _goals(scene, trajectory, np.array(tips), dirs, rots, found.add)
+    return CheckReport(
+        ok=not found.items,
+        points=len(Q),
+        samples=int(sampler.samples),
+        distance_queries=int(sampler.queries),
+        min_obstacle_clearance=float(sampler.lowest_obs),
+        min_self_clearance=float(sampler.lowest_self),
+        margin=scene.margin,
+        goals_reached=tuple(reached),
+        violations=tuple(found.items),
+        angle_errors=tuple(angles) if scene.orientations else (),
+    )
+
+
+#: How :func:`check` records a violation: ``add(kind, at, detail)``.
+_Add = Callable[[ViolationKind, float, str], None]
+
+
+class _Violations:
+    """The violations found, the first 50 of each kind."""
+
+    def __init__(self) -> None:
+        self.items: list[Violation] = []
+
+    def add(self, kind: ViolationKind, at: float, detail: str) -> None:
+        if sum(v.kind is kind for v in self.items) < 50:
+            self.items.append(Violation(kind, at, detail))
+
+
+def _check_points(scene: Scene, trajectory: Trajectory, add: _Add) -> None:
+    """The start, the timing, the joint limits and the joint speeds of the trajectory."""
+    robot = scene.robot
     Q, T = trajectory.positions, trajectory.times
     if not np.array_equal(Q[0], scene.start) or T[0] != 0.0:
         add(ViolationKind.START, 0, "the first point is not the scene's start at time 0")
@@ -418,130 +480,177 @@ def check(
                 f"in {T[k] - T[k - 1]} s, limit {robot.velocity[j]} rad/s",
             )
 
-    arm = _Arm(coal, pin, scene)
-    obs = _Obstacles(coal, scene.obstacles)
-    sensor = sensor if sensor is not None else scene.sensor
-    step_frames = _sensor_frames(sensor, trajectory, add)
-    frame_obs: dict[int, _Obstacles] = {}
 
-    def frame_set(k: int) -> _Obstacles:
-        if k not in frame_obs:
-            assert sensor is not None
-            frame_obs[k] = _Obstacles(coal, (sensor.frame(k).cloud,), f"sensor frame {k}")
-        return frame_obs[k]
+class _FrameSets:
+    """The obstacle sets for each trajectory point: the scene's, and a sensor's frames."""
 
-    def sets_at(point: int, within: bool) -> list[_Obstacles]:
+    def __init__(
+        self,
+        coal: Any,
+        obs: _Obstacles,
+        sensor: Sensor | None,
+        step_frames: list[int] | None,
+        times: np.ndarray,
+    ) -> None:
+        self.coal, self.obs, self.sensor, self.step_frames, self.times = (
+            coal, obs, sensor, step_frames, times
+        )  # fmt: skip
+        self.frames: dict[int, _Obstacles] = {}
+
+    def frame(self, k: int) -> _Obstacles:
+        if k not in self.frames:
+            assert self.sensor is not None
+            cloud = self.sensor.frame(k).cloud
+            self.frames[k] = _Obstacles(self.coal, (cloud,), f"sensor frame {k}")
+        return self.frames[k]
+
+    def at(self, point: int, within: bool) -> list[_Obstacles]:
         """The obstacles for trajectory point ``point`` (or the step from it, ``within``)."""
+        step_frames = self.step_frames
         if step_frames is None:
-            return [obs]
+            return [self.obs]
         ks = {step_frames[point]} if within else set()
         if not within:  # the end of the step before and the start of the step after
             ks |= {step_frames[i] for i in (point - 1, point) if 0 <= i < len(step_frames)}
         if not ks:  # a trajectory of its start only
-            assert sensor is not None
-            ks = {sensor.index_at(float(trajectory.times[point]))}
-        return [obs, *(frame_set(k) for k in sorted(ks))]
+            assert self.sensor is not None
+            ks = {self.sensor.index_at(float(self.times[point]))}
+        return [self.obs, *(self.frame(k) for k in sorted(ks))]
 
-    bounds = arm.bounds()
-    frames = np.array(arm.frame_of)
-    allowed = {a.key for a in robot.allowed_collisions}
-    pairs = [
-        (i, k)
-        for i in range(len(frames))
-        for k in range(i + 1, len(frames))
-        if abs(int(frames[i]) - int(frames[k])) >= 2
-        and frozenset((arm.link_of[i], arm.link_of[k])) not in allowed
-    ]
-    link_geom = [arm.geom.geometryObjects[k].geometry for k in arm.objects]
-    link_name = [
-        arm.model.frames[arm.geom.geometryObjects[k].parentFrame].name for k in arm.objects
-    ]
-    pair_i = np.array([i for i, _ in pairs], dtype=np.int64)
-    pair_k = np.array([k for _, k in pairs], dtype=np.int64)
-    req = coal.DistanceRequest()
-    result = coal.DistanceResult()  # one result, cleared before each query
 
-    def distance(g1: Any, tf1: Any, g2: Any, tf2: Any) -> float:
-        result.clear()
-        return float(coal.distance(g1, tf1, g2, tf2, req, result))
+class _Sampler:
+    """FCL distances of the arm at sampled configurations: to the obstacles and between links."""
 
-    state: dict[str, Any] = {"queries": 0, "obs": np.inf, "self": np.inf, "samples": 0}
+    def __init__(
+        self,
+        coal: Any,
+        pin: Any,
+        scene: Scene,
+        reach: float,
+        add: _Add,
+        progress: Callable[[int, int | None], None] | None,
+    ) -> None:
+        self.coal, self.scene, self.reach, self.add, self.progress = (
+            coal,
+            scene,
+            reach,
+            add,
+            progress,
+        )
+        robot = scene.robot
+        arm = _Arm(coal, pin, scene)
+        self.arm = arm
+        self.obs = _Obstacles(coal, scene.obstacles)
+        self.bounds = arm.bounds()
+        self.frames = np.array(arm.frame_of)
+        allowed = {a.key for a in robot.allowed_collisions}
+        frames = self.frames
+        self.pairs = [
+            (i, k)
+            for i in range(len(frames))
+            for k in range(i + 1, len(frames))
+            if abs(int(frames[i]) - int(frames[k])) >= 2
+            and frozenset((arm.link_of[i], arm.link_of[k])) not in allowed
+        ]
+        self.link_geom = [arm.geom.geometryObjects[k].geometry for k in arm.objects]
+        self.link_name = [
+            arm.model.frames[arm.geom.geometryObjects[k].parentFrame].name for k in arm.objects
+        ]
+        self.pair_i = np.array([i for i, _ in self.pairs], dtype=np.int64)
+        self.pair_k = np.array([k for _, k in self.pairs], dtype=np.int64)
+        self.req = coal.DistanceRequest()
+        self.result = coal.DistanceResult()  # one result, cleared before each query
+        self.queries, self.samples, self.total = 0, 0, 0
+        self.lowest_obs, self.lowest_self = np.inf, np.inf
 
-    def sample(q: np.ndarray, t: float, at: float, sets: list[_Obstacles]) -> None:
-        arm.set(q)
-        place = arm.placements()
-        state["samples"] += 1
-        if progress is not None and state["samples"] % PROGRESS_EVERY == 0:
-            progress(state["samples"], int(total))
+    def distance(self, g1: Any, tf1: Any, g2: Any, tf2: Any) -> float:
+        self.result.clear()
+        return float(self.coal.distance(g1, tf1, g2, tf2, self.req, self.result))
+
+    def sample(self, q: np.ndarray, t: float, at: float, sets: list[_Obstacles]) -> None:
+        """Check the arm at ``q`` and time ``t`` [s] (trajectory point ``at``) against ``sets``."""
+        self.arm.set(q)
+        place = self.arm.placements()
+        self.samples += 1
+        if self.progress is not None and self.samples % PROGRESS_EVERY == 0:
+            self.progress(self.samples, int(self.total))
         tfs: list[Any] = [None] * len(place)  # the links' FCL placements, made when first asked
         for obs in sets:
-            obstacle_distances(place, tfs, obs, t, at)
-        self_distances(place, tfs, at)
+            self.obstacle_distances(place, tfs, obs, t, at)
+        self.self_distances(place, tfs, at)
 
-    def link_tf(place: list, tfs: list, i: int) -> Any:
+    def link_tf(self, place: list, tfs: list, i: int) -> Any:
         if tfs[i] is None:
-            tfs[i] = coal.Transform3s(*place[i])
+            tfs[i] = self.coal.Transform3s(*place[i])
         return tfs[i]
 
-    def obstacle_distances(place: list, tfs: list, obs: _Obstacles, t: float, at: float) -> None:
+    def obstacle_distances(
+        self, place: list, tfs: list, obs: _Obstacles, t: float, at: float
+    ) -> None:
         if not len(obs.r):
             return
+        margin = self.scene.margin
         centres = obs.c + t * obs.v
         ends = np.array([p for _, p in place]).reshape(-1, 3)
         # every link's bounding sphere against every obstacle's at once; FCL for the close pairs
         d = centres[None, :, :] - ends[:, None, :]
-        gap = np.sqrt(np.add.reduce(d * d, axis=2)) - obs.r[None, :] - bounds[:, None]
-        links, shapes = np.nonzero(gap < scene.margin + reach)
+        gap = np.sqrt(np.add.reduce(d * d, axis=2)) - obs.r[None, :] - self.bounds[:, None]
+        links, shapes = np.nonzero(gap < margin + self.reach)
         lowest = np.inf
         for gi, si in zip(links.tolist(), shapes.tolist()):
             shape, Ro, po, _, owner = obs.shapes[si]
             tf = obs.fixed[si]
             if tf is None:
-                tf = coal.Transform3s(Ro, po + t * obs.v[si])
-            dist = distance(link_geom[gi], link_tf(place, tfs, gi), shape, tf)
+                tf = self.coal.Transform3s(Ro, po + t * obs.v[si])
+            dist = self.distance(self.link_geom[gi], self.link_tf(place, tfs, gi), shape, tf)
             lowest = min(lowest, dist)
-            if dist < scene.margin:
-                add(
+            if dist < margin:
+                self.add(
                     ViolationKind.COLLISION,
                     at,
-                    f"{link_name[gi]} to {obs.label}[{owner}]: {dist:.5f} m < margin "
-                    f"{scene.margin} m",
+                    f"{self.link_name[gi]} to {obs.label}[{owner}]: {dist:.5f} m < margin "
+                    f"{margin} m",
                 )
-        state["queries"] += len(links)
-        state["obs"] = min(state["obs"], lowest)
+        self.queries += len(links)
+        self.lowest_obs = min(self.lowest_obs, lowest)
 
-    def self_distances(place: list, tfs: list, at: float) -> None:
-        if not len(pairs):
+    def self_distances(self, place: list, tfs: list, at: float) -> None:
+        if not len(self.pairs):
             return
+        margin, bounds = self.scene.margin, self.bounds
         ends = np.array([p for _, p in place]).reshape(-1, 3)
         # the pairs' bounding spheres at once; FCL for those that can come within the margin
-        d = ends[pair_i] - ends[pair_k]
-        gap = np.sqrt(np.add.reduce(d * d, axis=1)) - bounds[pair_i] - bounds[pair_k]
-        close = np.flatnonzero(gap <= scene.margin + reach).tolist()
+        d = ends[self.pair_i] - ends[self.pair_k]
+        gap = np.sqrt(np.add.reduce(d * d, axis=1)) - bounds[self.pair_i] - bounds[self.pair_k]
+        close = np.flatnonzero(gap <= margin + self.reach).tolist()
         lowest = np.inf
+        geom, arm = self.link_geom, self.arm
         for n in close:
-            i, k = pairs[n]
-            dist = distance(
-                link_geom[i], link_tf(place, tfs, i), link_geom[k], link_tf(place, tfs, k)
+            i, k = self.pairs[n]
+            dist = self.distance(
+                geom[i], self.link_tf(place, tfs, i), geom[k], self.link_tf(place, tfs, k)
             )
             lowest = min(lowest, dist)
-            if dist < scene.margin:
-                add(
+            if dist < margin:
+                self.add(
                     ViolationKind.SELF_COLLISION,
                     at,
                     f"links {arm.link_of[i]!r} and "
-                    f"{arm.link_of[k]!r}: {dist:.5f} m < margin {scene.margin} m",
+                    f"{arm.link_of[k]!r}: {dist:.5f} m < margin {margin} m",
                 )
-        state["queries"] += len(close)
-        state["self"] = min(state["self"], lowest)
+        self.queries += len(close)
+        self.lowest_self = min(self.lowest_self, lowest)
 
-    def lever(q: np.ndarray) -> np.ndarray:
+    def lever(self, q: np.ndarray) -> np.ndarray:
+        """Per joint, the farthest any point of the arm beyond it is from it at ``q`` [m]."""
+        arm, frames, bounds = self.arm, self.frames, self.bounds
+        n = self.scene.robot.n_joints
         arm.set(q)
         pts = arm.joint_points()
         place = arm.placements()
         ends = np.array([p for _, p in place]).reshape(-1, 3)
-        out = np.zeros(robot.n_joints)
-        for j in range(robot.n_joints):
+        out = np.zeros(n)
+        for j in range(n):
             down = np.flatnonzero(frames >= j + 1)
             far = np.linalg.norm(pts[j + 1 :] - pts[j], axis=1).max(initial=0.0)
             if down.size:
@@ -551,41 +660,26 @@ def check(
             out[j] = far
         return out
 
-    speed = float(np.linalg.norm(obs.v, axis=1).max(initial=0.0))
-    levers = [lever(q) for q in Q]
+
+def _sub_steps(sampler: _Sampler, Q: np.ndarray, T: np.ndarray, res: float) -> list[float]:
+    """Per step, the sub-steps that keep every point's motion within ``res`` [m]."""
+    speed = float(np.linalg.norm(sampler.obs.v, axis=1).max(initial=0.0))
+    levers = [sampler.lever(q) for q in Q]
     n_subs = []
     for k in range(len(Q) - 1):
         lev = np.maximum(levers[k], levers[k + 1])
         move = float(np.abs(Q[k + 1] - Q[k]) @ lev) + speed * (T[k + 1] - T[k])
         steps = move / res
         n_subs.append(max(1.0, math.ceil(steps)) if math.isfinite(steps) else math.inf)
-    total = len(Q) + sum(n - 1 for n in n_subs)
-    if not total <= max_samples:
-        raise VofabrikError(
-            f"checking this trajectory at {res} m resolution needs {total:.3g} configurations, "
-            f"more than max_samples={max_samples} (is some link geometry far from its joint?)"
-        )
-    tips = []
-    dirs, rots = [], []
-    for k in range(len(Q)):
-        arm.set(Q[k])
-        pts_k = arm.joint_points()
-        tips.append(pts_k[-1])
-        dirs.append(pts_k[-1] - pts_k[-2])
-        rots.append(arm.tip_rotation())
-        sample(Q[k], T[k], k, sets_at(k, within=False))
-        if k == len(Q) - 1:
-            break
-        n_sub = int(n_subs[k])
-        within = sets_at(k, within=True)
-        for s in range(1, n_sub):
-            u = s / n_sub
-            sample(Q[k] + u * (Q[k + 1] - Q[k]), T[k] + u * (T[k + 1] - T[k]), k + u, within)
+    return n_subs
 
-    if progress is not None:
-        progress(state["samples"], int(total))
+
+def _goals(
+    scene: Scene, trajectory: Trajectory, tips_a: np.ndarray, dirs: list, rots: list, add: _Add
+) -> tuple[list[bool], list[float | None]]:
+    """Whether the tip reaches each goal in order (and the angle errors of oriented goals)."""
+    last = len(trajectory.positions) - 1
     reached = []
-    tips_a = np.array(tips)
     cursor = 0
     angles: list[float | None] = []
     for gi, goal in enumerate(scene.goals):
@@ -609,25 +703,14 @@ def check(
             what = "" if ang is None else f", angle error {ang.min():.4f} rad at best"
             add(
                 ViolationKind.GOAL,
-                len(Q) - 1,
+                last,
                 f"goal {gi} {goal.tolist()} not reached (closest {d.min():.4f} m{what})",
             )
     claimed = [g.status is GoalStatus.REACHED for g in trajectory.goals]
     for gi, (c, r) in enumerate(zip(claimed, reached)):
         if c and not r:
-            add(ViolationKind.GOAL, len(Q) - 1, f"goal {gi} claimed reached but is not")
-    return CheckReport(
-        ok=not violations,
-        points=len(Q),
-        samples=int(state["samples"]),
-        distance_queries=int(state["queries"]),
-        min_obstacle_clearance=float(state["obs"]),
-        min_self_clearance=float(state["self"]),
-        margin=scene.margin,
-        goals_reached=tuple(reached),
-        violations=tuple(violations),
-        angle_errors=tuple(angles) if scene.orientations else (),
-    )
+            add(ViolationKind.GOAL, last, f"goal {gi} claimed reached but is not")
+    return reached, angles
 
 
 def _angle_errors(spec: Any, dirs: list, rots: list) -> np.ndarray:

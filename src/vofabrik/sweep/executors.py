@@ -12,10 +12,10 @@ import socket
 import time
 from collections.abc import Iterator, Sequence
 
-from vofabrik.errors import InvalidInputError, VofabrikError
+from vofabrik.errors import InvalidInputError, MissingExtraError, VofabrikError
 from vofabrik.sweep.runs import execute
 from vofabrik.sweep.spec import RunSpec
-from vofabrik.sweep.table import INSTALL_HINT, MissingExtraError, RunRow
+from vofabrik.sweep.table import INSTALL_HINT, RunRow
 
 
 def default_workers() -> int:

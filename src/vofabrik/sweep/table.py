@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from vofabrik.errors import VofabrikError
+from vofabrik.errors import MissingExtraError, VofabrikError
 
 INSTALL_HINT = 'pip install "vofabrik[sweep]"'
 
@@ -117,10 +117,6 @@ class ResultsFileError(VofabrikError, ValueError):
             f"{source}: {reason} (not a vofabrik sweep table; --no-resume replaces it)"
         )
         self.source = source
-
-
-class MissingExtraError(VofabrikError):
-    """Parquet or Ray asked for without the package installed."""
 
 
 def _convert(kind: type, value: Any) -> Any:

@@ -1,7 +1,7 @@
 """Draw a reachability map from a sweep's table: one panel per x, the targets in (y, z).
 
     vofabrik sweep examples/cavity_reach.yaml -o out/cavity_reach.csv
-    python3 examples/03_reachability_map.py out/cavity_reach.csv -o docs/img/cavity-reach.png
+    python3 examples/04_reachability_map.py out/cavity_reach.csv -o docs/img/cavity-reach.png
 
 Needs the viz extra (matplotlib). Green: reached; red: not reached (the label is the goal's status
 and the tip's final distance to it); grey: an error row. The opening in the wall (|y|, |z| <
