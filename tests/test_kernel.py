@@ -26,7 +26,7 @@ PLAN = """
 import hashlib
 from dataclasses import replace
 import vofabrik
-from vofabrik import kernel
+from vofabrik._jit import kernel
 sc = vofabrik.load_scene("cavity-wrapped")
 tr = vofabrik.plan(replace(sc, goals=sc.goals[:1], max_steps=20), solver="vo-fabrik")
 print(kernel.UNCOUNTED, hashlib.sha256(tr.positions.tobytes()).hexdigest())

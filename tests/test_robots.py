@@ -89,8 +89,10 @@ def test_public_api_is_pinned():
         [
             "BatchResult",
             "Box",
+            "BridgeSettings",
             "Capsule",
             "Capsules",
+            "CheckReport",
             "Goal",
             "GoalMethod",
             "GoalStatus",
@@ -101,6 +103,7 @@ def test_public_api_is_pinned():
             "Mesh",
             "PointCloud",
             "PointFileError",
+            "RRT",
             "Robot",
             "Scene",
             "SceneFileError",

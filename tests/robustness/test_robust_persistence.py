@@ -219,7 +219,8 @@ def test_real_process_ctrl_c_writes_the_partial_file(scene_file):
     script = textwrap.dedent(
         f"""
         import os, signal, sys
-        from vofabrik import cli, planner
+        from vofabrik import cli
+        from vofabrik.planning.stepper import Stepper
         real, n = Stepper.step, [0]
         def step(self, *a):
             n[0] += 1
