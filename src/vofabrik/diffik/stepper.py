@@ -26,7 +26,7 @@ RELAX_POSTURE = 0.3
 
 
 class StepRun(Protocol):
-    """What the stepper needs of a planning run (:class:`vofabrik.planning.planner` provides it)."""
+    """What the stepper needs of a planning run (:class:`vofabrik.planner` provides it)."""
 
     robot: Robot
     rate: np.ndarray
