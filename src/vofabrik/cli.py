@@ -22,10 +22,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from vofabrik import robots
-from vofabrik.errors import InvalidInputError, UnknownNameError, VofabrikError
+from vofabrik.errors import (
+    InvalidInputError,
+    MissingExtraError,
+    UnknownNameError,
+    VofabrikError,
+)
+from vofabrik.ik.solver import solve_ik
+from vofabrik.robot import robots
 from vofabrik.robot.model import Robot
-from vofabrik.solver import solve_ik
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -98,9 +103,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from vofabrik.planner import plan
+    from vofabrik.planning.planner import plan
+    from vofabrik.planning.stopping import StopBetweenSteps
     from vofabrik.scene.file import load_scene
-    from vofabrik.stopping import StopBetweenSteps
 
     scene = load_scene(args.scene)
     with StopBetweenSteps(args.timeout) as stop:  # Ctrl-C / --timeout: stop after a step
@@ -138,7 +143,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from vofabrik.fcl_check import check
+    from vofabrik.safety.fcl import check
     from vofabrik.scene.file import load_scene
     from vofabrik.trajectory import Trajectory
 
@@ -264,17 +269,13 @@ class _Bars:
             self.bar = None
 
 
-class MissingExtraError(VofabrikError):
-    """A command needs the optional ``viz`` extra, which is not installed: ``module`` is the
-    missing module."""
+def missing_viz(module: str) -> MissingExtraError:
+    """The error of a command that needs the optional ``viz`` extra (``module`` is missing)."""
+    from vofabrik.viz import INSTALL_HINT
 
-    def __init__(self, module: str) -> None:
-        from vofabrik.viz import INSTALL_HINT
-
-        self.module = module
-        super().__init__(
-            f"this command needs the viz extra ({module} is not installed): {INSTALL_HINT}"
-        )
+    return MissingExtraError(
+        f"this command needs the viz extra ({module} is not installed): {INSTALL_HINT}", module
+    )
 
 
 def _viz(module: str):
@@ -288,7 +289,7 @@ def _viz(module: str):
     except ImportError as exc:
         if not missing_extra(exc):
             raise
-        raise MissingExtraError(str(exc.name)) from None
+        raise missing_viz(str(exc.name)) from None
 
 
 def _experiment_figures(out, runs) -> None:
@@ -534,13 +535,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _version() -> str:
-    from vofabrik import __version__
+    from vofabrik.version import __version__
 
     return f"vofabrik {__version__}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from vofabrik import jit
+    from vofabrik._jit import jit
 
     args = build_parser().parse_args(argv)
     try:

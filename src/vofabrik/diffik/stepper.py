@@ -30,7 +30,7 @@ RELAX_ITERS = 5
 
 
 class StepRun(Protocol):
-    """What the stepper needs of a planning run (:class:`vofabrik.planner` provides it)."""
+    """What the stepper needs of a planning run (:class:`vofabrik.planning.run.Run` provides it)."""
 
     robot: Robot
     rate: np.ndarray
