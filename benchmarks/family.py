@@ -437,6 +437,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--render", type=Path, default=None, help="rewrite the doc from a results JSON, no runs"
     )
+    ap.add_argument(
+        "--section",
+        default="family",
+        help="the docs/benchmarks.md block to write (e.g. heldout, for generated scenes)",
+    )
     args = ap.parse_args(argv)
     if args.render:
         saved = json.loads(args.render.read_text(encoding="utf-8"))
@@ -448,9 +453,7 @@ def main(argv: list[str] | None = None) -> int:
         block = markdown(rows_in, saved["meta"])
         print(block)
         if not args.no_doc:
-            bench_common.write_section(
-                "family", "benchmarks/family.py", "## Family of cavity scenes", block
-            )
+            write_block(args.section, block)
         return 0
     if args.jobs < 1:
         raise SystemExit("--jobs must be at least 1")
@@ -501,10 +504,14 @@ def main(argv: list[str] | None = None) -> int:
         target.write_text(text, encoding="utf-8")
     default_set = args.scenes.resolve() == FAMILY.resolve() and not args.only
     if (default_set or args.doc) and not args.no_doc:
-        bench_common.write_section(
-            "family", "benchmarks/family.py", "## Family of cavity scenes", block
-        )
+        write_block(args.section, block)
     return 0
+
+
+def write_block(section: str, block: str) -> None:
+    """Write ``block`` into docs/benchmarks.md's ``section`` (a new one goes at the end)."""
+    heading = {"family": "## Family of cavity scenes"}.get(section, f"## Scenes: {section}")
+    bench_common.write_section(section, "benchmarks/family.py", heading, block)
 
 
 if __name__ == "__main__":
