@@ -3,10 +3,9 @@
 numba keeps every array alive by an atomic reference count: each view it makes (``F[j]``,
 ``obs_c[i]``, an array bound to a parameter of an inlined function) costs a locked increment and
 a locked decrement wherever its pruning pass cannot pair them up, which in loops with branches it
-mostly cannot. Measured with ``perf`` on this project's planner (2026-12-20, AMD EPYC): the
-``lock incq`` / ``lock decq`` of numba's ``NRT_incref`` / ``NRT_decref`` took 21 % of a
-``cavity-extended`` plan's time and 36 % of a ``cavity-wrapped`` one's; in the IK's FABRIK passes
-(:func:`vofabrik.ik.vo.vo_solve`) about half (see ``docs/benchmarks.md``).
+mostly cannot. On this project's planner, and most of all in the IK's FABRIK passes
+(:func:`vofabrik.ik.vo.vo_solve`), these locked operations are a large share of the time (see
+``docs/benchmarks.md``).
 
 :func:`kernel` compiles a function with numba's ``_nrt=False`` option, under which no reference is
 counted. Such a function must not allocate (``np.empty``, ``.copy()``, array arithmetic, a slice
@@ -14,9 +13,9 @@ assignment numba may route through a temporary, returning an array): numba refus
 compiles it ("NRT required but not enabled"), so that rule is checked, not trusted. It takes
 its work arrays from its caller, which holds them for the call, so no array it sees can be freed
 under it. It must not return an array, not even one it was given: its caller would count a
-reference that was never taken, and free the array under its owner (seen here: "corrupted
-double-linked list"). Nor may it call a counted function that returns an array: the kernel
-never frees it (seen here: two leaked allocations per motion check); it calls only kernels and
+reference that was never taken, and free the array under its owner (a corrupted heap). Nor
+may it call a counted function that returns an array: the kernel never frees it (a leak per
+call); it calls only kernels and
 ``inline="always"`` functions. ``tests/test_kernel.py`` checks every compiled kernel's return
 type and its callees, and that planning leaves no numba allocation unfreed. Its results are the
 same bit for bit (the same arithmetic; only the counting goes).
@@ -48,9 +47,8 @@ def kernel(fn: F) -> F:
 
     (An ``inline="always"`` function needs no such decorator: it is compiled into its caller,
     with the caller's options. Small helpers called once per joint or per pair are better so: a
-    call passes every array argument by value, several machine words apiece; the IK's forward
-    pass spent more time pushing its helpers' arguments than in their arithmetic until they were
-    compiled into it, 2026-12-21.)
+    call passes every array argument by value, several machine words apiece, which in the IK's
+    forward pass costs more than the helpers' arithmetic.)
     """
     options: dict[str, Any] = {"cache": True}
     if UNCOUNTED:

@@ -3,8 +3,8 @@
 numba (``cache=True``) keys each function's cache by the time stamp and size of that function's
 own file, but a kernel's compiled code includes the kernels it calls from other modules. After an
 in-place update (``git pull`` in an editable install, an edit during development) a kernel whose
-file did not change would run, from its cache, the old version of a callee that did change: seen
-here as a crash when a callee's work arrays changed shape, and it could as well be old results.
+file did not change would run, from its cache, the old version of a callee that did change: a
+crash when the callee's work arrays changed shape, or old results.
 
 :func:`guard` (run when this module is imported, which ``import vofabrik`` does first, before
 any kernel runs) fingerprints the package's

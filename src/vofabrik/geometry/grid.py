@@ -113,13 +113,13 @@ def _keys(points, lo, dims, cell, key, at, count) -> None:
     """The cell of each of ``points`` ``(k, 3)`` into ``key[at:at + k]``, counted in
     ``count[cell + 1]``: per axis ``(p - lo) * (1 / cell)`` truncated, clamped to the grid.
 
-    By multiplying, not dividing (three divisions a sphere were a third of a sensor frame's
-    grid): the product differs from the quotient by under ``3e-16`` of itself, so a sphere can
-    land in the neighbouring cell only within that of a cell face, far inside the ``1e-9`` m
-    by which the queries grow their boxes (:func:`vofabrik.safety.configuration.query_boxes`).
-    Clamped in floating point, then truncated: the same cells as truncating first (a product in
-    ``(-1, 0)`` truncates to 0 either way), one conversion fewer to wait for (the camera frames'
-    4265 keys 13 -> 10 us)."""
+    By multiplying, not dividing (divisions are slow, and three a sphere would dominate a sensor
+    frame's grid): the product differs from the quotient by under ``3e-16`` of itself, so a
+    sphere can land in the neighbouring cell only within that of a cell face, far inside the
+    ``1e-9`` m by which the queries grow their boxes
+    (:func:`vofabrik.safety.configuration.query_boxes`). Clamped in floating point, then
+    truncated: the same cells as truncating first (a product in ``(-1, 0)`` truncates to 0 either
+    way), one conversion fewer to wait for."""
     inv = 1.0 / cell
     l0, l1, l2 = lo[0], lo[1], lo[2]
     d1, d2 = dims[1], dims[2]

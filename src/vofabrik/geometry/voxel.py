@@ -75,7 +75,7 @@ def marks(
     Each index is taken as ``floor(p * (1 / voxel))`` unless that product lies so near an integer
     that its floor may differ from ``floor(p / voxel)``'s (:data:`_MUL_TOL`, with the box's
     largest index for ``|f|``); then by the division: exactly the division's voxels (a division
-    costs several multiplications, and three a point were most of the cover's time). The marks
+    costs several multiplications, and three a point would be most of the cover's time). The marks
     are set without branches (a point's voxel seen before or not is a coin toss)."""
     inv = 1.0 / voxel
     mark = np.zeros(dims[0] * dims[1] * dims[2], dtype=np.uint8)
@@ -130,7 +130,7 @@ def scan(
     """Write ``(index + shift) * scale`` of each voxel marked in ``mark`` into ``out``, in order
     of linear keys. Every voxel's row is written and kept only if marked (no branches), so
     ``out`` has one row more than the marks. The z values of a row are computed once (the same
-    expression; 20 -> 14 us on the camera frames of ``benchmarks/sensed.py``)."""
+    expression)."""
     zs = np.empty(dims[2])
     for c in range(dims[2]):
         zs[c] = (float(c + lo[2]) + shift) * scale

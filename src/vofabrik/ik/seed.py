@@ -9,10 +9,10 @@ the rest of the chain parallel to the line, sized to the step's shortening where
 allows (:func:`hump_angle`). From there FABRIK can grow the hump.
 
 Once the arm moves, the planner may start a step's IK from a prediction instead of the step's
-start (``planner._Run.warm_start``): while the chain retracts along the line it was straight on,
-its bend scaled to the step's shortening (:func:`scaled_bend`), or, if switched on, the last
-step's motion repeated (:func:`extrapolated`). Every choice here is deterministic and needs no
-knowledge of the scene; none changes what the IK's forward passes admit.
+start (:meth:`vofabrik.planning.run.Run.warm_start`): while the chain retracts along the line it
+was straight on, its bend scaled to the step's shortening (:func:`scaled_bend`), or, if switched
+on, the last step's motion repeated (:func:`extrapolated`). Every choice here is deterministic
+and needs no knowledge of the scene; none changes what the IK's forward passes admit.
 """
 
 from __future__ import annotations

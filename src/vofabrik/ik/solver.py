@@ -19,7 +19,7 @@ TIP_WEIGHT = 4.0
 #: Iterations without progress after which a solve stops.
 STALL_ITER = 50
 #: Weight of the orientation's pulls (the wrist, the roll point) in the oriented forward pass
-#: (measured on 150 seeded Float Arm poses: 0 reaches 3 %, 1 31 %, 4 97 % within 1 mm / 0.01 rad).
+#: (lower weights reach far fewer poses: see ``docs/benchmarks.md``).
 ORIENT_WEIGHT = 4.0
 #: Every joint's angle in the oriented solve's last start [rad].
 ARC = 0.1

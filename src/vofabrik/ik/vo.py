@@ -14,7 +14,7 @@ Only the spheres that the link and its child's covers can reach while the joint 
 range are tested (:func:`_near_body`): an interval that misses the range changes no free piece,
 so the passes are those of a test of every sphere, bit for bit (``tests/test_vo_culling.py``).
 The per-joint helpers are compiled into the pass (``inline="always"``): a call passes each array
-argument by value, several machine words apiece, which had cost the pass more than its arithmetic.
+argument by value, several machine words apiece, which costs more than the helpers' arithmetic.
 """
 
 from __future__ import annotations

@@ -138,7 +138,7 @@ def all_static(
     centres are the static centres, their velocities zero and their indices ``0 .. n-1``."""
     n = len(radii)
     global _ZEROS, _INDICES
-    if len(_INDICES) < n:  # grown to the largest frame seen (a frame's zeros cost ~3 us)
+    if len(_INDICES) < n:  # grown to the largest frame seen, not allocated per frame
         _ZEROS, _INDICES = np.zeros((2 * n, 3)), np.arange(2 * n)
     return appended(base, centers, radii, _ZEROS[:n], grid_, r_max, _INDICES[:n], centers)
 

@@ -2,8 +2,8 @@
 
 The planner's steps are local. An arm coiled in front of a wall cannot push its tip through an
 opening when its slack sits in a curl whose joints are at their limits: every move that would
-unwind the curl first takes the tip back (measured on the wrapped Float Arm: even a
-box-constrained damped-least-squares step gets 4 mm of the 20 mm asked for). Pulling an arm *out*
+unwind the curl first takes the tip back (on the wrapped Float Arm even a box-constrained
+damped-least-squares step gets a fraction of the tip motion asked for). Pulling an arm *out*
 of a passage is easier: FABRIK retracts a threaded arm along its own line, and the slack it makes
 can be paid out again. So, when the planner is blocked at a goal, :func:`plan_bridge`
 

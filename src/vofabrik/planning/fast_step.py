@@ -11,7 +11,7 @@ makes those tries, in the planner's order, with the same kernels on the same arr
 scalar arithmetic as the planner's Python code (:meth:`vofabrik.planning.run.Run._solve_step`), so
 its result is that code's result, bit for bit; it only saves the interpreter's work between the
 kernels. Wherever the step leaves that path it returns :data:`LEAVE` and the planner computes the
-step as before, from its start, except the IK tries solved here: the planner takes their results
+step in Python from its start, except the IK tries solved here: the planner takes their results
 (the same solves, and for a try found failing, the same verdict) instead of computing them again.
 """
 

@@ -174,9 +174,8 @@ class RunQueries:
         """Whether the step's near spheres are better queried directly than through a new
         superset: the spheres changed since the kept superset was made (a sensor's new frame),
         and no direct query was made for these spheres yet. With a new frame every step a
-        superset would never be used twice (its wider query and the filter: 183 against 131 us
-        a step with the 10 000-point camera frames of ``benchmarks/sensed.py``); a second step
-        on the same frame makes one. The same array either way (see
+        superset would never be used twice, and its wider query and the filter cost more than
+        the direct query; a second step on the same frame makes one. The same array either way (see
         :mod:`vofabrik.planning.near`)."""
         cache = self._near_cache
         return cache is not None and cache.arr is not self.arr and self._direct_arr is not self.arr

@@ -1,19 +1,18 @@
 """The planner's settings: the constants its steps use."""
 
 #: Nodes after each joint that pull on it in the forward pass, and the tip's extra weights tried
-#: in turn. Each is needed somewhere (measured on the Float Arm in free space): with weight 4 a
-#: coiled arm uncoils to full reach while with 0 it stalls at 1.3 m; with 0 a straight arm
-#: retracts along its own line at 2 cm a step, while with 4 (or 0.5) it does not move at all.
+#: in turn. Each is needed somewhere (the Float Arm in free space): with weight 4 a coiled arm
+#: uncoils to full reach while with 0 it stalls short of it; with 0 a straight arm retracts
+#: along its own line, while with 4 (or 0.5) it does not move at all.
 PULL_WINDOW = 4
 TIP_WEIGHTS = (0.0, 4.0)
 #: IK variants tried for each tip velocity and step length, in turn: (tip weight, relaxation of
 #: the seed). A relaxation ``k > 0`` starts the iterations from ``q`` with joint ``j`` (of ``n``)
 #: scaled by ``1 - k (j + 1) / n`` (the chain straightened towards its tip), ``k < 0`` likewise
 #: ramped towards the base; clipped to the step's range. From ``q`` itself FABRIK's passes tighten
-#: a coiled arm whose joints sit at their limits (measured on the wrapped Float Arm: the tip
-#: stalls 0.14 m short of the point in front of the opening with every joint of the curl at its
-#: limit); from a seed relaxed towards the tip it reaches that point, with the slack moved to a
-#: curl by the base.
+#: a coiled arm whose joints sit at their limits (on the wrapped Float Arm the tip stalls short
+#: of the point in front of the opening with every joint of the curl at its limit); from a seed
+#: relaxed towards the tip it reaches that point, with the slack moved to a curl by the base.
 VARIANTS = ((0.0, 0.0), (4.0, 0.0), (0.0, 0.1), (4.0, 0.25), (0.0, -0.1), (4.0, -0.25))
 #: Warm start: a step's IK without relaxation starts from a prediction instead of the step's
 #: start when the prediction's tip is within this fraction of the tip's distance to the step's

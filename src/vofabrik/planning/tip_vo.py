@@ -54,7 +54,7 @@ def _ranked(
 
 
 #: :func:`first_velocity` picks this many candidates in turn by their cost before it sorts the
-#: rest (the first is usually admissible; a sort of the 366 costs takes ~12 us).
+#: rest (the first is usually admissible, so sorting all 366 costs is mostly wasted).
 _PICKED = 8
 
 

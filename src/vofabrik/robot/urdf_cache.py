@@ -1,7 +1,7 @@
 """A cache of parsed URDF chains, so that a new process need not import the URDF parser.
 
-Parsing a URDF is quick, but importing yourdfpy takes 0.5-1.5 s (it imports trimesh and scipy),
-most of a new process's start. :func:`parse_chain` keeps each chain it extracts in a file named by
+Parsing a URDF is quick, but importing yourdfpy (it imports trimesh and scipy) is most of a new
+process's start. :func:`parse_chain` keeps each chain it extracts in a file named by
 a hash of everything the result depends on (the URDF's text, the base and tip links, this cache
 format and vofabrik's version), so a later process with the same URDF reads the arrays back
 instead. A URDF that names mesh files is never cached (the result also depends on those files).

@@ -114,9 +114,7 @@ def _capsule_lists_into(a, b, cap_r, obs_c, obs_r, slack, start, idx, rows) -> i
     ``rows``: the spheres' coordinates as rows ``xs, ys, zs`` ``(n,)`` and scratch ``hit``
     ``(n,)`` bool, ``cand`` ``(n,)`` int64. Per capsule, its bounding sphere's test of every
     sphere in a loop without branches (in vector registers), the spheres that pass it gathered
-    without branches, then the exact test of those, in order (on the sensed frames of
-    ``benchmarks/sensed.py`` 10 -> 6 us a motion check, against 190 spheres; 14 -> 7 against
-    327)."""
+    without branches, then the exact test of those, in order."""
     xs, ys, zs, hit, cand = rows
     n = obs_c.shape[0]
     count = 0
@@ -188,14 +186,9 @@ def near_spheres(
 #: cells read (a run of ``items``) and ``CELLS_VISIT`` a sphere found there (tested alone); the
 #: sweep ``SWEEP_SLAB`` a sphere of a capsule's slab (tested in vector registers,
 #: :func:`vofabrik.geometry.sweep.mark_near`) and ``SWEEP_SPHERE`` a static sphere (its rows
-#: gathered). Fitted by least squares to 1200 queries timed both ways (best of five;
-#: 2026-12-20, AMD EPYC): the cavity scenes, a camera frame of ``benchmarks/sensed.py``, the
-#: scaling benchmark's clouds of 100-10 000 spheres and its snakes of 19-200 joints, at 0.3,
-#: 0.36, 0.6 and 1 m; each fit within ~30 % (median). Choosing by it took 22.7 ms over them
-#: where the faster way each time would take 22.6, visiting only 26.3 and the rule it replaced
-#: (sweep when the cells hold a fifth of a sweep's spheres) 38.2: the cells win almost
-#: everywhere since each row is read as one run, the sweep where a long arm's many boxes are
-#: mostly empty rows (a 200-joint snake by 5 spheres: 35 against 2.5 us).
+#: gathered). Fitted to queries timed both ways (see ``docs/benchmarks.md``): the cells win
+#: almost everywhere since each row is read as one run, the sweep where a long arm's many boxes
+#: are mostly empty rows.
 CELLS_ROW = 2.1
 CELLS_VISIT = 2.0
 SWEEP_SLAB = 3.3
@@ -271,9 +264,8 @@ def near_spheres_grid(
 
 
 #: :func:`near_spheres_grid` sorts the spheres it keeps when they are fewer than one in this many
-#: of all, and otherwise reads them in order from its marks (:func:`in_order`, about 0.5 ns a
-#: sphere of all, where sorting a few hundred takes some 13 ns each; measured 2026-12-20, AMD
-#: EPYC).
+#: of all, and otherwise reads them in order from its marks (:func:`in_order`, a pass over every
+#: sphere's mark, which costs less than sorting unless few are kept).
 SORT_RATIO = 24
 
 
@@ -349,8 +341,7 @@ def _near_cells(
 
     A row of cells along z is one run of ``items`` (the cells are numbered z fastest), so each
     row is read as one range, not cell by cell: the same spheres in the same order, without the
-    per-cell bookkeeping (a capsule's box holds about 300 cells; on the camera frames of
-    ``benchmarks/sensed.py`` a query went 33-36 -> 21-25 us)."""
+    per-cell bookkeeping (a capsule's box holds hundreds of cells)."""
     count = 0
     for i in range(cap_r.shape[0]):
         for cx in range(boxes[i, 0], boxes[i, 3] + 1):

@@ -5,8 +5,7 @@ more than one apart) gets a bound on how fast its distance can change (distance 
 in the relative motion of the two bodies) and, from each accepted configuration, a second-order
 bound (the points' velocities there and a bound on their acceleration). From those each pair is
 proved clear for some way ahead; the next configuration is checked beyond that, and the stretch
-in between is proved from both of its ends. See ``docs/algorithm.md`` (step 3) for the guarantee
-and the measured effect.
+in between is proved from both of its ends. See ``docs/algorithm.md`` (step 3) for the guarantee.
 """
 
 from __future__ import annotations

@@ -124,14 +124,12 @@ def _connect(ray, address: str) -> None:
     """``ray.init(address=address)``; a ``ray://`` address is tried up to
     :data:`CLIENT_ATTEMPTS` times when its server fails to start the client's session.
 
-    Ray 2.61's client server now and then fails to start a client's own server process (its log
-    says "SpecificServer startup failed", the process exiting at once with an empty log; seen in
-    one of a few connections while the cluster ran earlier clients' tasks), and the client gets
+    Ray's client server at times fails to start a client's own server process (its log says
+    "SpecificServer startup failed", the process exiting at once with an empty log), mostly
+    while the cluster runs other clients' tasks, and the client gets
     ``ConnectionAbortedError("Initialization failure from server ...")``. Each connection makes
-    the server fork a new process, so the same address is tried again after a pause (17
-    connections in a row to an idle cluster all worked; the failure was seen twice in the
-    cluster test, before this retry). Other errors, and the last attempt's, are raised as they
-    are.
+    the server fork a new process, so the same address is tried again after a pause. Other
+    errors, and the last attempt's, are raised as they are.
     """
     for attempt in range(1, CLIENT_ATTEMPTS + 1):
         try:

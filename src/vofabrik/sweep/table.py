@@ -102,8 +102,8 @@ class RunRow:
 
 #: Columns whose values vary from one execution of the same run to the next (timings).
 TIMING_COLUMNS = ("time_median_ms", "time_p95_ms", "wall_s")
-#: Columns added after the first tables were written: a table without them still reads (its
-#: runs had position goals only).
+#: Columns a table from an earlier version may lack: such a table still reads (its runs have
+#: position goals only).
 OPTIONAL_COLUMNS = ("aim", "angle_error_rad")
 COLUMNS = tuple(f.name for f in fields(RunRow))
 TYPES = {f.name: {"int": int, "float": float, "str": str}[str(f.type)] for f in fields(RunRow)}

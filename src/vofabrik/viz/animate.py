@@ -274,7 +274,7 @@ class _Palette:
 
     The mapping is exact (Pillow's own maps white to 252 grey, for one) and remembered per
     colour in a table of all 2^24, so a frame costs two lookups per pixel once its colours have
-    been seen; choosing a palette per frame instead costs ~30 times as much."""
+    been seen, far less than choosing a palette per frame."""
 
     def __init__(self, sample: np.ndarray) -> None:
         from PIL import Image

@@ -258,7 +258,7 @@ def tip_path(robot: Robot, positions: np.ndarray) -> np.ndarray:
     """Tip positions [m] ``(k, 3)`` of configurations ``(k, n)`` [rad].
 
     One configuration at a time, with the kernel the planner has compiled already: the batch
-    form's parallel kernel takes ~5 s to compile for a path drawn in milliseconds either way."""
+    form's parallel kernel takes far longer to compile than such a path takes to compute."""
     pos = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, robot.n_joints)
     return np.array([robot.tip(q) for q in pos]).reshape(-1, 3)
 
