@@ -1,5 +1,6 @@
 """A sensor frame's voxel spheres appended to a scene's, with the grid over both, in one
-compiled call: what the planner does on each new frame (see ``planner._with_cloud``).
+compiled call: what the planner does on each new frame (see
+:func:`vofabrik.planning.arrays.with_cloud`).
 
 The same arrays as the voxel cover (:func:`vofabrik.geometry.voxel.centres`), concatenated after
 the scene's, and :func:`vofabrik.geometry.grid.build_pair` over the scene's static centres and

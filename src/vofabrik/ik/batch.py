@@ -41,7 +41,7 @@ from vofabrik.scene.scene import Scene
 CONVERGED = 0
 NOT_CONVERGED = 1
 UNREACHABLE = 2
-#: ``STATUSES[code]`` is the :class:`~vofabrik.IKStatus` of a code.
+#: ``STATUSES[code]`` is the :class:`vofabrik.IKStatus` of a code.
 STATUSES = (IKStatus.CONVERGED, IKStatus.NOT_CONVERGED, IKStatus.UNREACHABLE)
 #: Tip weights tried in turn by a query with a scene (see
 #: :data:`vofabrik.planning.settings.TIP_WEIGHTS`): 4 uncoils an arm towards a far target, 0 lets a
@@ -89,7 +89,7 @@ class BatchResult:
         return self.status == CONVERGED
 
     def statuses(self) -> list[IKStatus]:
-        """The statuses as :class:`~vofabrik.IKStatus` values, one per query."""
+        """The statuses as :class:`vofabrik.IKStatus` values, one per query."""
         return [STATUSES[int(c)] for c in self.status]
 
 

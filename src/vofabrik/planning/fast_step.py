@@ -152,7 +152,7 @@ def first_velocity_step(
         )  # fmt: skip
     made = not valid and not direct
     if not valid:
-        # the spheres changed (direct): queried at NEAR, no superset kept (_Run.direct_near);
+        # the spheres changed (direct): queried at NEAR, no superset kept (Run.direct_near);
         # otherwise a new superset at NEAR + pad, filtered as step_near does
         found = safety.near_spheres_grid(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, centers, radii, velocities, t,
@@ -186,7 +186,7 @@ def first_velocity_step(
         return none
     speed = min(max_speed, dist / ts)
     v_pref = gap / dist * speed
-    if dist <= berth + tip_step:  # near the goal: its berth (see _Run.goal_berth)
+    if dist <= berth + tip_step:  # near the goal: its berth (see Run.goal_berth)
         if 2.0 * berth + tip_step + (tip_r + margin) <= near_d:
             berth = goal_berth(goal, oc, orr, tip_r + margin, berth)
         else:
@@ -234,16 +234,16 @@ def first_velocity_step(
         progress = dist - norm3(goal - new_tip)
         if progress < 0.1 * step_len and resid > 0.5 * step_len:
             continue  # neither progress nor the step the tip's VO asked for
-        # the motion check against the near spheres (static), as _Run.motion decides it
+        # the motion check against the near spheres (static), as Run.motion decides it
         reuse = motion_check.motion_reach(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, reach, need, res, near_d,
             True,
         )[1]  # fmt: skip
         if not reuse:
-            rejected[k] = False  # undecided: _Run.motion queries the spheres afresh
+            rejected[k] = False  # undecided: Run.motion queries the spheres afresh
             return (LEAVE, q, 0, 0.0, 0.0, 0, made, ref_a, ref_b, superset, off_line, k + 1,
                     tried_q, tried_it, tried_found, tried_target, rejected)  # fmt: skip
-        # _Run.motion first checks the end alone against every near sphere (a cheap
+        # Run.motion first checks the end alone against every near sphere (a cheap
         # rejection); its verdict is the motion check's own at the end (each capsule's list
         # holds every sphere that can come within `need` of it there), and passing it adds
         # nothing to the figures

@@ -35,7 +35,7 @@ def tip_detour(
     tip_paths: list[dict],
 ) -> fallback_.Detour | str:
     """The global fallback's tip path from ``q`` at ``t`` to the tip position ``goal`` (goal
-    ``gi``), its summary appended to ``tip_paths``: a :class:`~vofabrik.planning.fallback.Detour` to
+    ``gi``), its summary appended to ``tip_paths``: a :class:`vofabrik.planning.fallback.Detour` to
     follow, or the reason it failed (``"fallback: ..."``)."""
     now = None  # with a sensor: the run's spheres, the sensed ones too
     if sensing is not None:

@@ -62,8 +62,8 @@ def plan(
         fallback: When the local planner stalls at a goal, plan a global tip path
             (:mod:`vofabrik.planning.fallback`) and follow its waypoints with the same VO-FABRIK
             steps: ``True`` or ``"rrt"`` (default settings), an
-            :class:`~vofabrik.planning.fallback.RRT`, or ``False``; or ``"bridge"`` (or a
-            :class:`~vofabrik.planning.bridge.BridgeSettings`): plan the arm back out of the
+            :class:`vofabrik.planning.fallback.RRT`, or ``False``; or ``"bridge"`` (or a
+            :class:`vofabrik.planning.bridge.BridgeSettings`): plan the arm back out of the
             passage from one of its homes, connect to that through joint space and thread the
             passage the way it came out (:mod:`vofabrik.planning.bridge`); ``None`` (default): as
             the scene says (``scene.fallback``). Every step either adds passes the planner's own

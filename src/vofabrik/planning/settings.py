@@ -36,7 +36,7 @@ STEP_TOLERANCE = 1e-3
 STEP_ITERATIONS = 30
 #: A try of a step gives up after this many passes in a row that leave its best safe
 #: configuration as it was, once it has one (the next variant or step length is tried; see
-#: ``vo._iterate`` and ``docs/algorithm.md``).
+#: ``vofabrik.ik.vo._iterate`` and ``docs/algorithm.md``).
 STEP_STUCK = 15
 #: Largest point motion between checked sub-steps [m].
 RESOLUTION = 0.002

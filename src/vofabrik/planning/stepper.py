@@ -47,7 +47,7 @@ class Stepper:
 
     def step(self, q: np.ndarray, goal: np.ndarray, t: float):
         """``(q, status, iterations, residual, clearance, substeps, solver)`` or None (as
-        :meth:`_Run.step`, with the solver's name)."""
+        :meth:`vofabrik.planning.run.Run.step`, with the solver's name)."""
         run = self.run
         if self.diff is None:
             out = run.step(q, goal, t)

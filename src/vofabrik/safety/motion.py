@@ -130,7 +130,7 @@ def _accel_table_into(seg, cap_frame, cap_a, cap_b, q0, q1, pre, out) -> None:
 def endpoint_velocities(F, axes, cap_frame, a, b, dq):
     """Velocities of the capsules' end points per unit ``u`` of the joint motion ``dq``.
 
-    ``F``: the frames at the current configuration (:func:`~vofabrik.robot.kinematics.frames`),
+    ``F``: the frames at the current configuration (:func:`vofabrik.robot.kinematics.frames`),
     ``a``, ``b``: the end points there ``(m, 3)`` [m]. Returns ``(vel, rel)``: ``vel`` ``(m, 2, 3)``
     the world velocities of ``a`` and ``b``; ``rel`` ``(m, n + 1)``, entry ``[k, J]`` the larger
     end point speed of capsule ``k`` due to joints ``J, J + 1, ...`` alone (its speed relative to

@@ -88,7 +88,7 @@ class Scene:
             (``"rrt"``, see :mod:`vofabrik.planning.fallback`), the bridge that plans the arm back
             out of a passage (``"bridge"``, see :mod:`vofabrik.planning.bridge`), or ``None`` for
             none.
-        sensor: Sensed obstacles, polled before each step (:class:`~vofabrik.scene.sensed.Sensor`).
+        sensor: Sensed obstacles, polled before each step (:class:`vofabrik.scene.sensed.Sensor`).
     """
 
     robot: Robot
