@@ -84,6 +84,32 @@ def test_bad_input_names_the_field(arm, kwargs, field):
         vofabrik.solve_ik(arm, **kwargs)
 
 
+def test_solve_ik_with_a_scene_is_the_batch_query():
+    """``solve_ik(robot, target, q0, scene)``: one collision-free IK, clear by the margin."""
+    scene = vofabrik.load_scene("cavity-extended")
+    arm, target = scene.robot, [2.6, 0.0, 0.1]
+    r = vofabrik.solve_ik(arm, target, scene.start, scene, max_iter=200)
+    kw = vofabrik.solve_ik(arm, target, q0=scene.start, scene=scene, max_iter=200)
+    assert (kw.q.tobytes(), kw.iterations, kw.residual) == (r.q.tobytes(), r.iterations, r.residual)
+    many = vofabrik.solve_ik_batch(arm, [target], scene.start, scene, max_iter=200)
+    assert r.q.tobytes() == many.q[0].tobytes()
+    assert (r.status, r.iterations, r.residual, r.clearance) == (
+        many.statuses()[0],
+        many.iterations[0],
+        many.residual[0],
+        many.clearance[0],
+    )
+    assert r.status is IKStatus.CONVERGED
+    assert r.clearance is not None and r.clearance >= scene.margin
+    assert not r.q.flags.writeable
+    # without a scene: the joint-limited solve, no clearance
+    plain = vofabrik.solve_ik(arm, target, scene.start, None)
+    assert plain.clearance is None
+    assert plain.q.tobytes() == vofabrik.solve_ik(arm, target, scene.start).q.tobytes()
+    with pytest.raises(vofabrik.InvalidInputError, match="target"):
+        vofabrik.solve_ik(arm, target, scene.start, scene, direction=[1.0, 0.0, 0.0])
+
+
 def test_best_angle_stays_inside():
     rng = np.random.default_rng(0)
     for _ in range(2000):

@@ -13,7 +13,8 @@ from vofabrik.errors import (
 )
 from vofabrik.goal import Goal
 from vofabrik.ik.batch import BatchResult, solve_ik_batch
-from vofabrik.ik.solver import IKResult, IKStatus, solve_ik
+from vofabrik.ik.result import IKResult, IKStatus
+from vofabrik.ik.solver import solve_ik
 from vofabrik.planning.bridge import BridgeSettings
 from vofabrik.planning.fallback import RRT
 from vofabrik.planning.planner import plan

@@ -30,8 +30,8 @@ import numpy as np
 from numba import njit, prange
 
 from vofabrik.errors import InvalidInputError, JointLimitError
-from vofabrik.ik import fabrik, seed, solver, vo
-from vofabrik.ik.solver import IKStatus
+from vofabrik.ik import fabrik, seed, vo
+from vofabrik.ik.result import IKStatus
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.robot.model import Robot
 from vofabrik.safety import configuration as safety
@@ -571,9 +571,9 @@ def solve_ik_batch(
                 straight,
                 float(tol),
                 int(max_iter),
-                solver.STALL_ITER,
-                solver.PULL_WINDOW,
-                solver.TIP_WEIGHT,
+                fabrik.STALL_ITER,
+                fabrik.PULL_WINDOW,
+                fabrik.TIP_WEIGHT,
                 bool(restarts),
                 out.q,
                 out.iterations,
@@ -673,7 +673,7 @@ def _scene_batch(
             goals,
             tol,
             max_iter,
-            solver.PULL_WINDOW,
+            fabrik.PULL_WINDOW,
             np.array(SCENE_TIP_WEIGHTS),
             cm.item_start,
             cm.item_kind,

@@ -23,6 +23,12 @@ from vofabrik._jit.kernel import kernel
 from vofabrik.robot.kinematics import compose, frames_into, origins_of, rotation_into
 
 TWO_PI = 2.0 * np.pi
+#: Nodes after each joint that pull on it in the forward pass of :func:`vofabrik.solve_ik`, and
+#: the extra weight of the tip (tuned on the Float Arm benchmark: ``benchmarks/ik_float_arm.py``).
+PULL_WINDOW = 4
+TIP_WEIGHT = 4.0
+#: Iterations without progress after which a solve stops.
+STALL_ITER = 50
 
 
 @njit(cache=True)

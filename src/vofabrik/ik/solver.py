@@ -1,63 +1,23 @@
-"""Inverse kinematics for a tip position: ``solve_ik``, its result record and status."""
+"""Inverse kinematics for one tip goal: ``solve_ik``, with or without a scene."""
 
 from __future__ import annotations
-
-import enum
-from dataclasses import dataclass
 
 import numpy as np
 
 from vofabrik import goal as goals
 from vofabrik.errors import InvalidInputError
-from vofabrik.ik import fabrik, vo_orient
+from vofabrik.ik import batch, fabrik, vo_orient
+from vofabrik.ik.fabrik import PULL_WINDOW, STALL_ITER, TIP_WEIGHT
+from vofabrik.ik.result import IKResult as IKResult
+from vofabrik.ik.result import IKStatus as IKStatus
 from vofabrik.robot.model import Robot
+from vofabrik.scene.scene import Scene
 
-#: Nodes after each joint that pull on it in the forward pass, and the extra weight of the tip
-#: (tuned on the Float Arm benchmark: see ``benchmarks/ik_float_arm.py``).
-PULL_WINDOW = 4
-TIP_WEIGHT = 4.0
-#: Iterations without progress after which a solve stops.
-STALL_ITER = 50
 #: Weight of the orientation's pulls (the wrist, the roll point) in the oriented forward pass
 #: (lower weights reach far fewer poses: see ``docs/benchmarks.md``).
 ORIENT_WEIGHT = 4.0
 #: Every joint's angle in the oriented solve's last start [rad].
 ARC = 0.1
-
-
-class IKStatus(enum.Enum):
-    """Outcome of an IK solve."""
-
-    CONVERGED = "converged"
-    """The tip is within the tolerance of the target."""
-    NOT_CONVERGED = "not_converged"
-    """The target may be reachable, but the iteration cap or a stall came first."""
-    UNREACHABLE = "unreachable"
-    """The target is farther from the first joint than the chain's reach."""
-
-
-@dataclass(frozen=True)
-class IKResult:
-    """Result of :func:`solve_ik`.
-
-    Attributes:
-        q: Configuration [rad], shape ``(n,)``, inside the joint limits exactly.
-        status: See :class:`IKStatus`.
-        iterations: FABRIK iterations run (a backward and a forward pass each), over all starts.
-        residual: Distance from the tip to the target [m].
-        angle_error: For a direction or orientation target, the tip's angle error [rad]
-            (converged means within ``angle_tolerance`` too); None for a position target.
-    """
-
-    q: np.ndarray
-    status: IKStatus
-    iterations: int
-    residual: float
-    angle_error: float | None = None
-
-    @property
-    def converged(self) -> bool:
-        return self.status is IKStatus.CONVERGED
 
 
 def as_point(value: object, field: str) -> np.ndarray:
@@ -77,6 +37,7 @@ def solve_ik(
     robot: Robot,
     target: object,
     q0: object | None = None,
+    scene: Scene | None = None,
     *,
     tol: float = 1e-4,
     max_iter: int = 500,
@@ -87,17 +48,24 @@ def solve_ik(
 ) -> IKResult:
     """Joint-limited FABRIK: a configuration that puts the tip at ``target``.
 
-    Deterministic: the same inputs give the same output bit for bit.
+    Without a scene, the joint limits are the only constraint. With one, the configuration is
+    also clear of the scene's obstacle spheres (at time 0) and of the arm itself by the scene's
+    margin: the VO-FABRIK IK of :func:`vofabrik.solve_ik_batch` for one query (a configuration,
+    not a motion: the way from ``q0`` to it is not checked). Deterministic: the same inputs give
+    the same output bit for bit.
 
     Args:
         robot: The chain.
         target: Tip goal in the base link's frame [m], shape ``(3,)``.
         q0: Start configuration [rad], ``(n,)``, inside the limits; default all zeros clamped
-            into the limits.
+            into the limits; with a scene, clear by the margin.
+        scene: Obstacles and margin to keep clear of (only these are used, not the scene's
+            robot, start or goals); position targets only. Default None: no obstacles.
         tol: Converged when the tip is this close to the target [m].
         max_iter: Iteration cap per start.
         restarts: When the solve from ``q0`` does not converge, try again from the straight
-            chain (clamped into the limits) and from halfway between, and keep the best.
+            chain (clamped into the limits) and from halfway between, and keep the best (without
+            a scene; with one, the starts are those of :func:`vofabrik.solve_ik_batch`).
         direction: Optional approach direction of the tip (the last link's direction), base
             frame, ``(3,)`` (normalised); see ``docs/orientation.md``.
         orientation: Optional full tip orientation, a unit quaternion ``(w, x, y, z)``.
@@ -109,7 +77,8 @@ def solve_ik(
         The best configuration found, always inside the joint limits.
 
     Raises:
-        InvalidInputError: a malformed target, q0, tol or max_iter.
+        InvalidInputError: a malformed target, q0, tol or max_iter; with a scene, a direction
+            or orientation target, or a q0 closer than the margin to an obstacle or the arm.
         JointLimitError: q0 outside the limits.
     """
     if isinstance(target, goals.Goal):
@@ -124,6 +93,10 @@ def solve_ik(
     else:
         spec = None
     goal = as_point(spec.position if spec is not None else target, "target")
+    if scene is not None:
+        if spec is not None and (spec.direction is not None or spec.orientation is not None):
+            raise InvalidInputError("target", target, "with a scene: a position target only")
+        return _solve_in_scene(robot, goal, q0, scene, tol, max_iter)
     if q0 is None:
         start = np.clip(np.zeros(robot.n_joints), robot.lower, robot.upper)
     else:
@@ -177,6 +150,22 @@ def solve_ik(
         status = IKStatus.NOT_CONVERGED
     q.setflags(write=False)
     return IKResult(q=q, status=status, iterations=int(it), residual=float(res))
+
+
+def _solve_in_scene(
+    robot: Robot, goal: np.ndarray, q0: object | None, scene: Scene, tol: float, max_iter: int
+) -> IKResult:
+    """:func:`vofabrik.solve_ik_batch`'s query for one target, as an :class:`IKResult`."""
+    one = batch.solve_ik_batch(robot, goal[None, :], q0, scene, tol=tol, max_iter=max_iter)
+    q = np.array(one.q[0])
+    q.setflags(write=False)
+    return IKResult(
+        q=q,
+        status=batch.STATUSES[int(one.status[0])],
+        iterations=int(one.iterations[0]),
+        residual=float(one.residual[0]),
+        clearance=float(one.clearance[0]),
+    )
 
 
 def _no_geometry(n: int) -> dict[str, np.ndarray]:
