@@ -100,6 +100,7 @@ def test_public_api_is_pinned():
             "IKStatus",
             "InvalidInputError",
             "JointLimitError",
+            "LinkCapsules",
             "Mesh",
             "PointCloud",
             "PointFileError",
@@ -128,4 +129,7 @@ def test_public_api_is_pinned():
     )
     for name in vofabrik.__all__:
         assert hasattr(vofabrik, name)
+    # the link geometry's former name stays as a deprecated alias
+    assert vofabrik.Capsules is vofabrik.LinkCapsules is vofabrik.robot.Capsules
+    assert isinstance(vofabrik.robots.float_arm().capsules, vofabrik.Capsules)
     assert callable(vofabrik.check) and callable(vofabrik.plan)

@@ -18,7 +18,7 @@ from vofabrik.ik.solver import solve_ik
 from vofabrik.planning.bridge import BridgeSettings
 from vofabrik.planning.fallback import RRT
 from vofabrik.planning.planner import plan
-from vofabrik.robot import Capsules, Robot, robots
+from vofabrik.robot import Capsules, LinkCapsules, Robot, robots
 from vofabrik.safety.fcl import CheckReport, check
 from vofabrik.scene import Box, Capsule, Mesh, PointCloud, Scene, SceneFileError, Sphere, load_scene
 from vofabrik.scene.cloud_io import PointFileError, load_points
@@ -41,6 +41,7 @@ __all__ = [
     "IKStatus",
     "InvalidInputError",
     "JointLimitError",
+    "LinkCapsules",
     "Mesh",
     "PointCloud",
     "PointFileError",

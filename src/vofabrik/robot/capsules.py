@@ -17,8 +17,10 @@ def frozen(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class Capsules:
-    """Link collision geometry: capsules fixed in link frames.
+class LinkCapsules:
+    """Link collision geometry: capsules fixed in link frames (:attr:`vofabrik.Robot.capsules`).
+
+    Not to be confused with :class:`vofabrik.Capsule`, an obstacle of a scene.
 
     Attributes:
         frame: Frame index of each capsule (see :mod:`vofabrik.robot.kinematics`), shape ``(m,)``.
@@ -47,3 +49,8 @@ class Capsules:
 
     def __len__(self) -> int:
         return int(self.frame.shape[0])
+
+
+#: Deprecated alias of :class:`LinkCapsules`, the former name (it clashed with the obstacle
+#: :class:`vofabrik.Capsule`); use ``LinkCapsules`` in new code.
+Capsules = LinkCapsules

@@ -12,7 +12,7 @@ import numpy as np
 from vofabrik.errors import InvalidInputError, JointLimitError, UnknownNameError
 from vofabrik.robot import kinematics
 from vofabrik.robot.allowed import AllowedCollision, checked_pairs, self_check_mask
-from vofabrik.robot.capsules import Capsules, frozen
+from vofabrik.robot.capsules import LinkCapsules, frozen
 from vofabrik.robot.mesh_cover import MeshCover
 
 
@@ -59,7 +59,7 @@ class Robot:
     lower: np.ndarray
     upper: np.ndarray
     velocity: np.ndarray
-    capsules: Capsules
+    capsules: LinkCapsules
     homes: Mapping[str, np.ndarray] = field(default_factory=dict)
     link_frames: Mapping[str, int] = field(default_factory=dict)
     urdf: str = field(default="", repr=False)

@@ -15,7 +15,7 @@ from lxml import etree
 
 from vofabrik.errors import UnknownNameError, UnsupportedJointError, UrdfError
 from vofabrik.robot import mesh_path
-from vofabrik.robot.capsules import Capsules
+from vofabrik.robot.capsules import LinkCapsules
 from vofabrik.robot.contact_sample import always_in_contact
 
 _MOVING = ("revolute", "continuous")
@@ -373,7 +373,7 @@ def parse_chain(
         raise UrdfError(f"no revolute joint between {base_link!r} and {tip_link!r}", source=src)
     origins.append(acc)
     link_names.append(tip_link)
-    capsules = Capsules(
+    capsules = LinkCapsules(
         frame=np.array(frame_idx, dtype=np.int64),
         a=np.array(ca, dtype=np.float64).reshape(-1, 3),
         b=np.array(cb, dtype=np.float64).reshape(-1, 3),
