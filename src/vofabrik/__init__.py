@@ -13,11 +13,12 @@ from vofabrik.errors import (
 )
 from vofabrik.goal import Goal
 from vofabrik.ik.batch import BatchResult, solve_ik_batch
-from vofabrik.ik.solver import IKResult, IKStatus, solve_ik
+from vofabrik.ik.result import IKResult, IKStatus
+from vofabrik.ik.solver import solve_ik
 from vofabrik.planning.bridge import BridgeSettings
 from vofabrik.planning.fallback import RRT
 from vofabrik.planning.planner import plan
-from vofabrik.robot import Capsules, Robot, robots
+from vofabrik.robot import Capsules, LinkCapsules, Robot, robots
 from vofabrik.safety.fcl import CheckReport, check
 from vofabrik.scene import Box, Capsule, Mesh, PointCloud, Scene, SceneFileError, Sphere, load_scene
 from vofabrik.scene.cloud_io import PointFileError, load_points
@@ -40,6 +41,7 @@ __all__ = [
     "IKStatus",
     "InvalidInputError",
     "JointLimitError",
+    "LinkCapsules",
     "Mesh",
     "PointCloud",
     "PointFileError",

@@ -30,8 +30,8 @@ import numpy as np
 from numba import njit, prange
 
 from vofabrik.errors import InvalidInputError, JointLimitError
-from vofabrik.ik import fabrik, seed, solver, vo
-from vofabrik.ik.solver import IKStatus
+from vofabrik.ik import fabrik, seed, vo
+from vofabrik.ik.result import IKStatus
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.robot.model import Robot
 from vofabrik.safety import configuration as safety
@@ -41,7 +41,7 @@ from vofabrik.scene.scene import Scene
 CONVERGED = 0
 NOT_CONVERGED = 1
 UNREACHABLE = 2
-#: ``STATUSES[code]`` is the :class:`~vofabrik.IKStatus` of a code.
+#: ``STATUSES[code]`` is the :class:`vofabrik.IKStatus` of a code.
 STATUSES = (IKStatus.CONVERGED, IKStatus.NOT_CONVERGED, IKStatus.UNREACHABLE)
 #: Tip weights tried in turn by a query with a scene (see
 #: :data:`vofabrik.planning.settings.TIP_WEIGHTS`): 4 uncoils an arm towards a far target, 0 lets a
@@ -89,7 +89,7 @@ class BatchResult:
         return self.status == CONVERGED
 
     def statuses(self) -> list[IKStatus]:
-        """The statuses as :class:`~vofabrik.IKStatus` values, one per query."""
+        """The statuses as :class:`vofabrik.IKStatus` values, one per query."""
         return [STATUSES[int(c)] for c in self.status]
 
 
@@ -571,9 +571,9 @@ def solve_ik_batch(
                 straight,
                 float(tol),
                 int(max_iter),
-                solver.STALL_ITER,
-                solver.PULL_WINDOW,
-                solver.TIP_WEIGHT,
+                fabrik.STALL_ITER,
+                fabrik.PULL_WINDOW,
+                fabrik.TIP_WEIGHT,
                 bool(restarts),
                 out.q,
                 out.iterations,
@@ -673,7 +673,7 @@ def _scene_batch(
             goals,
             tol,
             max_iter,
-            solver.PULL_WINDOW,
+            fabrik.PULL_WINDOW,
             np.array(SCENE_TIP_WEIGHTS),
             cm.item_start,
             cm.item_kind,
