@@ -222,6 +222,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             independent_check=not args.no_check,
             progress=lambda m: print(m, file=sys.stderr, flush=True),
             counter=bars,
+            on_run=lambda r: _first_table(r, bars),
         )
     finally:
         if bars is not None:
@@ -233,6 +234,18 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         _experiment_figures(out, runs)
     ok = all(r.figures.success and r.check_ok is not False for r in runs)
     return EXIT_OK if ok else EXIT_FAILED
+
+
+def _first_table(run, bars) -> None:
+    """Show the first home's part of Table 1 on stderr while the second home runs (the whole
+    table goes to stdout at the end)."""
+    from vofabrik import experiment
+
+    if run.home != "wrapped":
+        return
+    if bars is not None:
+        bars.close()
+    print(f"Table 1, {run.home} home:\n{experiment.table([run])}\n", file=sys.stderr, flush=True)
 
 
 class _Bars:

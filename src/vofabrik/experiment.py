@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from vofabrik._jit import warm
 from vofabrik.metrics import RunFigures, figures
 from vofabrik.planning.planner import plan
 from vofabrik.scene.builtin import cavity
@@ -45,11 +46,28 @@ def run(
     independent_check: bool = True,
     progress: Callable[[str], None] | None = None,
     counter: Counter | None = None,
+    on_run: Callable[[ExperimentRun], None] | None = None,
 ) -> list[ExperimentRun]:
     """Plan the cavity experiment from ``wrapped`` and ``extended``; check each with FCL.
 
     ``progress`` gets a line as each phase starts (planning, checking), unless ``counter``
-    is given: then each phase counts its planning steps or checked configurations with it."""
+    is given: then each phase counts its planning steps or checked configurations with it.
+    ``on_run`` gets each home's run as soon as it is complete. From an empty numba cache a
+    child process compiles VO-FABRIK's kernels meanwhile (:mod:`vofabrik._jit.warm`)."""
+    child = warm.start()
+    try:
+        return _runs(out_dir, independent_check, progress, counter, on_run)
+    finally:
+        warm.stop(child)
+
+
+def _runs(
+    out_dir: Path | None,
+    independent_check: bool,
+    progress: Callable[[str], None] | None,
+    counter: Counter | None,
+    on_run: Callable[[ExperimentRun], None] | None,
+) -> list[ExperimentRun]:
 
     def phase(what: str, unit: str) -> Callable[[int, int | None], None]:
         if counter is not None:
@@ -88,6 +106,8 @@ def run(
         what = f"planning from the {home} home with VO-FABRIK steps alone"
         alone = figures(planned(what, scene, fallback="none", solver="vo-fabrik"))
         runs.append(ExperimentRun(home, traj, figures(traj), ok, summary, alone))
+        if on_run is not None:
+            on_run(runs[-1])
     return runs
 
 
@@ -96,7 +116,7 @@ def table(runs: list[ExperimentRun]) -> str:
     by = {r.home: r for r in runs}
     head = ["", "paper VO-FABRIK", "paper BioIK", "vofabrik"]
     rows = []
-    for home in ("wrapped", "extended"):
+    for home in [h for h in ("wrapped", "extended") if h in by]:
         r = by[home]
         f = r.figures
         rows += [

@@ -65,7 +65,7 @@ def _inlined(dispatcher: Any) -> bool:
     return dispatcher.targetoptions.get("inline", "never") == "always"
 
 
-def _cached(dispatcher: Any) -> bool:
+def is_cached(dispatcher: Any) -> bool:
     """Whether numba's cache has an index for ``dispatcher`` (it then loads, not compiles)."""
     try:
         return Path(dispatcher._cache._cache_file._index_path).exists()
@@ -209,7 +209,7 @@ class _Line:
     def starts(self, d: Any, nested: bool) -> None:
         self.started = True
         if not nested or d not in self.expected:
-            self.expected |= {c for c in callees(d) if not c.overloads and not _cached(c)}
+            self.expected |= {c for c in callees(d) if not c.overloads and not is_cached(c)}
         self.expected.add(d)
         self._show()
 
