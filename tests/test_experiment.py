@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,34 @@ def test_the_bridge_still_takes_vo_fabrik_steps_through_the_opening():
     assert any(s.status.value == "bridged" for s in traj.steps)
     report = vofabrik.check(scene, traj)
     assert report.ok, report.summary()
+
+
+def test_each_home_is_reported_before_its_comparison_run(monkeypatch):
+    """``on_run`` gets a home's default run (``alone`` None) before VO-FABRIK's comparison
+    plan starts, so the command can show the first table while the rest runs."""
+    from vofabrik import experiment
+
+    events: list[tuple[str, str]] = []
+    real_plan = experiment.plan
+
+    def plan(scene, **kwargs):
+        events.append(("plan", kwargs.get("solver", "auto")))
+        return real_plan(scene, **kwargs)
+
+    def on_run(run):
+        assert run.alone is None
+        events.append(("reported", run.home))
+
+    monkeypatch.setattr(experiment, "plan", plan)
+    runs = experiment.run(independent_check=False, on_run=on_run)
+    assert events == [
+        ("plan", "auto"),
+        ("reported", "wrapped"),
+        ("plan", "vo-fabrik"),
+        ("plan", "auto"),
+        ("reported", "extended"),
+        ("plan", "vo-fabrik"),
+    ]
+    assert [r.home for r in runs] == ["wrapped", "extended"]
+    assert all(r.alone is not None for r in runs)
+    assert "VO-FABRIK steps alone" not in experiment.table([replace(runs[0], alone=None)])

@@ -216,13 +216,14 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
     out = Path(args.output) if args.output else None
     bars = _Bars.if_installed()
+    drawn: set[str] = set()  # the homes whose figure is written already
     try:
         runs = experiment.run(
             out,
             independent_check=not args.no_check,
             progress=lambda m: print(m, file=sys.stderr, flush=True),
             counter=bars,
-            on_run=lambda r: _first_table(r, bars),
+            on_run=lambda r: _first_table(r, bars, out, drawn),
         )
     finally:
         if bars is not None:
@@ -231,14 +232,15 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     print(text)
     if out is not None:
         (out / "table1.md").write_text(text + "\n", encoding="utf-8")
-        _experiment_figures(out, runs)
+        if "no viz" not in drawn:
+            _experiment_figures(out, [r for r in runs if r.home not in drawn])
     ok = all(r.figures.success and r.check_ok is not False for r in runs)
     return EXIT_OK if ok else EXIT_FAILED
 
 
-def _first_table(run, bars) -> None:
-    """Show the first home's part of Table 1 on stderr while the second home runs (the whole
-    table goes to stdout at the end)."""
+def _first_table(run, bars, out, drawn: set[str]) -> None:
+    """Show the first home's part of Table 1 on stderr, and write its figure, as soon as its
+    plan is checked (the whole table, with the comparison runs, goes to stdout at the end)."""
     from vofabrik import experiment
 
     if run.home != "wrapped":
@@ -246,6 +248,8 @@ def _first_table(run, bars) -> None:
     if bars is not None:
         bars.close()
     print(f"Table 1, {run.home} home:\n{experiment.table([run])}\n", file=sys.stderr, flush=True)
+    if out is not None:
+        drawn.add(run.home if _experiment_figures(out, [run]) else "no viz")
 
 
 class _Bars:
@@ -305,7 +309,8 @@ def _viz(module: str):
         raise missing_viz(str(exc.name)) from None
 
 
-def _experiment_figures(out, runs) -> None:
+def _experiment_figures(out, runs) -> bool:
+    """Write each run's figure into ``out``; False (and a note on stderr) without matplotlib."""
     from vofabrik.scene.builtin import cavity
 
     try:
@@ -316,11 +321,12 @@ def _experiment_figures(out, runs) -> None:
             'pip install "vofabrik[experiment]"',
             file=sys.stderr,
         )
-        return
+        return False
     for path in report.write_run_figures(
         out, [(f"cavity-{r.home}", cavity(r.home), r.trajectory) for r in runs]
     ):
         print(f"wrote {path}", file=sys.stderr)
+    return True
 
 
 def _scene_and_trajectory(args: argparse.Namespace):

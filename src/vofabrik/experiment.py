@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-from vofabrik._jit import warm
 from vofabrik.metrics import RunFigures, figures
 from vofabrik.planning.planner import plan
 from vofabrik.scene.builtin import cavity
@@ -52,13 +51,9 @@ def run(
 
     ``progress`` gets a line as each phase starts (planning, checking), unless ``counter``
     is given: then each phase counts its planning steps or checked configurations with it.
-    ``on_run`` gets each home's run as soon as it is complete. From an empty numba cache a
-    child process compiles VO-FABRIK's kernels meanwhile (:mod:`vofabrik._jit.warm`)."""
-    child = warm.start()
-    try:
-        return _runs(out_dir, independent_check, progress, counter, on_run)
-    finally:
-        warm.stop(child)
+    ``on_run`` gets each home's run as soon as its default plan is planned and checked, before
+    the comparison with VO-FABRIK's steps alone (its ``alone`` is then None)."""
+    return _runs(out_dir, independent_check, progress, counter, on_run)
 
 
 def _runs(
@@ -103,11 +98,12 @@ def _runs(
             # the safety verdict: limits, speeds, clearances (goals are reported on their own)
             ok = not [v for v in report.violations if v.kind.value != "goal"]
             summary = report.summary()
+        first = ExperimentRun(home, traj, figures(traj), ok, summary)
+        if on_run is not None:
+            on_run(first)
         what = f"planning from the {home} home with VO-FABRIK steps alone"
         alone = figures(planned(what, scene, fallback="none", solver="vo-fabrik"))
-        runs.append(ExperimentRun(home, traj, figures(traj), ok, summary, alone))
-        if on_run is not None:
-            on_run(runs[-1])
+        runs.append(replace(first, alone=alone))
     return runs
 
 
