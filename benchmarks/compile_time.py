@@ -32,10 +32,18 @@ from bench_common import RESULTS, load, machine_line, meta, probe_ms, write_sect
 CHILD = """
 import json, sys, time
 t0 = time.perf_counter()
-from vofabrik import jit
+from vofabrik._jit import jit
 import vofabrik
 from vofabrik import cli
 workload, out, result = sys.argv[1], sys.argv[2], sys.argv[3]
+first = {}
+shown = cli._first_table
+
+def timed(*args):  # when the first home's table and figure are out
+    shown(*args)
+    first.setdefault("s", time.perf_counter() - t0)
+
+cli._first_table = timed
 if workload == "plan":
     vofabrik.plan(vofabrik.load_scene("cavity-extended"))
 elif workload == "smoke":
@@ -45,8 +53,8 @@ elif workload == "smoke":
 else:
     cli.main(["experiment", "-o", out])
 recs = [r.__dict__ for r in jit.records()]
-json.dump({"wall_s": time.perf_counter() - t0, "compiler_s": jit.seconds(), "records": recs},
-          open(result, "w"))
+json.dump({"wall_s": time.perf_counter() - t0, "compiler_s": jit.seconds(), "records": recs,
+           "first_s": first.get("s")}, open(result, "w"))
 """
 
 WORKLOADS = ("plan", "experiment")
@@ -82,6 +90,7 @@ def run_child(workload: str, cache: Path) -> dict[str, Any]:
     return {
         "workload": workload,
         "wall_s": wall,
+        "first_s": data.get("first_s"),
         "cpu_s": cpu,
         "compiler_s": data["compiler_s"],
         "kernels": len({r["name"] for r in ours}),
@@ -128,15 +137,17 @@ def _summary(what: str, r: dict[str, Any]) -> str:
 def block(out: dict[str, Any]) -> str:
     """The doc section: the runs' table, then each fresh run's ten costliest kernels."""
     lines = [
-        "| workload | cache | wall [s] | CPU [s] | in numba's compiler [s] | kernels compiled |",
-        "|---|---|---|---|---|---|",
+        "| workload | cache | wall [s] | first table and figure [s] | CPU [s] | "
+        "in numba's compiler [s] | kernels compiled |",
+        "|---|---|---|---|---|---|---|",
     ]
     for run in out["runs"]:
         for what in ("fresh", "warm"):
             r = run[what]
             label = "empty" if what == "fresh" else "warm"
+            first = "—" if r.get("first_s") is None else f"{r['first_s']:.1f}"
             lines.append(
-                f"| {r['workload']} | {label} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
+                f"| {r['workload']} | {label} | {r['wall_s']:.1f} | {first} | {r['cpu_s']:.1f} | "
                 f"{r['compiler_s']:.1f} | {r['kernels']} ({r['compilations']} compilations) |"
             )
     for run in out["runs"]:
