@@ -510,7 +510,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def write_block(section: str, block: str) -> None:
     """Write ``block`` into docs/benchmarks.md's ``section`` (a new one goes at the end)."""
-    heading = {"family": "## Family of cavity scenes"}.get(section, f"## Scenes: {section}")
+    headings = {"family": "## Family of cavity scenes", "heldout": "## Held-out generated scenes"}
+    heading = headings.get(section, f"## Scenes: {section}")
     bench_common.write_section(section, "benchmarks/family.py", heading, block)
 
 
