@@ -11,7 +11,7 @@ from numba import njit
 
 import vofabrik
 from vofabrik._jit import jit
-from vofabrik.ik import vo
+from vofabrik.ik import vo, vo_intervals
 from vofabrik.scene import Scene
 
 
@@ -54,7 +54,7 @@ def test_compiling_is_recorded_and_kept_out_of_the_clock():
 def test_callees_follow_calls_through_modules_and_skip_inlined_functions():
     got = jit.callees(vo.vo_solve)
     assert vo._iterate in got and vo._forward_pass in got
-    assert vo._rot not in got  # inline="always": compiled into its callers
+    assert vo_intervals.rot not in got  # inline="always": compiled into its callers
     assert vo.vo_solve not in got
 
 

@@ -10,7 +10,7 @@ import pytest
 import vofabrik
 from vofabrik.robot import kinematics
 from vofabrik.safety import configuration as safety
-from vofabrik.safety import motion as motion_check
+from vofabrik.safety import motion_bounds
 
 
 def _arms():
@@ -38,7 +38,7 @@ def test_capsule_bounds_cover_every_sampled_displacement(arm):
     for _ in range(30):
         q0 = rng.uniform(lo, hi)
         q1 = np.clip(q0 + rng.normal(0.0, 0.3, arm.n_joints), lo, hi)
-        bnd = motion_check.capsule_motion_bounds(arm.origins, c.frame, c.a, c.b, q0, q1)
+        bnd = motion_bounds.capsule_motion_bounds(arm.origins, c.frame, c.a, c.b, q0, q1)
         a0, b0 = _ends(arm, q0)
         for u in np.linspace(0.0, 1.0, 21):
             a, b = _ends(arm, q0 + u * (q1 - q0))

@@ -15,12 +15,13 @@ import pytest
 import vofabrik
 from vofabrik.robot import kinematics
 from vofabrik.safety import motion as motion_check
+from vofabrik.safety import motion_bounds
 from vofabrik.scene import Scene, Sphere
 
 coal = pytest.importorskip("coal")
 pin = pytest.importorskip("pinocchio")
 
-from vofabrik.safety import fcl as fcl_check  # noqa: E402  (needs coal and pinocchio)
+from vofabrik.safety import fcl_models  # noqa: E402  (needs coal and pinocchio)
 
 RES = 0.002
 SAMPLES = 200
@@ -96,7 +97,7 @@ class _Fcl:
     """Per-pair FCL distances of a scene's arm (Pinocchio kinematics) and spheres."""
 
     def __init__(self, scene: Scene):
-        self.arm = fcl_check._Arm(coal, pin, scene)
+        self.arm = fcl_models.FclArm(coal, pin, scene)
         self.frames = np.array(self.arm.frame_of)
         self.geoms = [self.arm.geom.geometryObjects[o].geometry for o in self.arm.objects]
         self.spheres = [
@@ -226,13 +227,13 @@ def test_second_order_bounds_cover_sampled_motions(seed):
         q0 = rng.uniform(lo, hi)
         q1 = np.clip(q0 + rng.normal(0.0, 0.4, arm.n_joints), lo, hi)
         dq = q1 - q0
-        tab = motion_check.capsule_motion_table(arm.origins, c.frame, c.a, c.b, q0, q1)
-        acc = motion_check.capsule_accel_table(arm.origins, c.frame, c.a, c.b, q0, q1)
+        tab = motion_bounds.capsule_motion_table(arm.origins, c.frame, c.a, c.b, q0, q1)
+        acc = motion_bounds.capsule_accel_table(arm.origins, c.frame, c.a, c.b, q0, q1)
 
         for u0 in (0.0, 0.37):
             F = arm.frames(q0 + u0 * dq)
             a, b = _ends(arm, q0 + u0 * dq)
-            vel, rel = motion_check.endpoint_velocities(F, arm.axes, c.frame, a, b, dq)
+            vel, rel = motion_bounds.endpoint_velocities(F, arm.axes, c.frame, a, b, dq)
             eps = 1e-6
             a2, b2 = _ends(arm, q0 + (u0 + eps) * dq)
             a1, b1 = _ends(arm, q0 + (u0 - eps) * dq)

@@ -1,6 +1,6 @@
 """The IK's forward pass tests only the spheres that a link and its child's covers can touch
-while the joint stays within its range (``vo._near_body``, ``vo._grand_pairs``): its passes must
-be those of the pass that tests every sphere at every angle (``vo_orient``'s, with no
+while the joint stays within its range (``vo_near.near_body``, ``vo_intervals.grand_pairs``): its
+passes must be those of the pass that tests every sphere at every angle (``vo_orient``'s, with no
 orientation pull), bit for bit."""
 
 from __future__ import annotations

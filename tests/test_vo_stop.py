@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 
 import vofabrik
-from vofabrik.ik import vo
+from vofabrik.ik import vo, vo_near
 from vofabrik.ik.fabrik import node_lengths, place_chain
 from vofabrik.planning import run as planning_run
 from vofabrik.planning.settings import STEP_STUCK
@@ -30,7 +30,7 @@ def _all_passes(args: tuple) -> tuple[np.ndarray, bool]:
     cover_world = np.empty((cover_local.shape[0], 3))
     size = 2 * 8 * (obs_c.shape[0] + cover_local.shape[0]) + 1
     phis, deltas = np.empty(size), np.empty(size)
-    sc = vo._scratch(obs_c, obs_r, size, item_start, cover_start, lo, hi)
+    sc = vo_near.scratch(obs_c, obs_r, size, item_start, cover_start, lo, hi)
     xyz, gap = np.ascontiguousarray(obs_c.T), np.empty(obs_r.shape[0])
     best, best_q, found, since, flat = np.inf, q_ref.copy(), False, 0, 0
     it = 0

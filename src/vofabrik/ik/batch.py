@@ -17,6 +17,8 @@ whatever the number of threads.
   keeps the closest configuration that the exact capsule check finds clear by the margin. It is a
   configuration query, not a motion: the straight motion from the start to the result is *not*
   checked (plan a :class:`vofabrik.Scene` for that).
+
+The compiled kernels are in :mod:`vofabrik.ik.batch_kernels`.
 """
 
 from __future__ import annotations
@@ -27,10 +29,10 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from numba import njit, prange
 
 from vofabrik.errors import InvalidInputError, JointLimitError
-from vofabrik.ik import fabrik, seed, vo
+from vofabrik.ik import fabrik, seed
+from vofabrik.ik.batch_kernels import limited_batch, vo_batch
 from vofabrik.ik.result import IKStatus
 from vofabrik.robot.collision_model import CollisionModel
 from vofabrik.robot.model import Robot
@@ -94,367 +96,6 @@ class BatchResult:
 
 
 # ---- kernels --------------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def _equal(a: np.ndarray, b: np.ndarray) -> bool:
-    """``np.array_equal`` for two ``(n,)`` arrays."""
-    for j in range(a.shape[0]):
-        if a[j] != b[j]:
-            return False
-    return True
-
-
-@njit(cache=True)
-def _limited_one(
-    origins, axes, lo, hi, start, straight, target, tol, max_iter, stall, window, tw, restarts
-):
-    """One query of :func:`vofabrik.solve_ik`: the same starts, order and choice of the best.
-
-    Returns ``(q (n,), iterations, residual [m])``.
-    """
-    half = (start + straight) / 2.0
-    nstarts = 3 if restarts else 1
-    best_q = start.copy()
-    best = np.inf
-    have = False
-    total = 0
-    for s in range(nstarts):
-        if s == 0:
-            cur = start
-        elif s == 1:
-            cur = straight
-            if _equal(cur, start):
-                continue
-        else:
-            cur = half
-            if _equal(cur, start) or _equal(cur, straight):
-                continue
-        q, it, res = fabrik.limited_solve(
-            origins, axes, lo, hi, cur, target, tol, max_iter, stall, window, tw
-        )
-        total += it
-        if not have or res < best:
-            best_q = q
-            best = res
-            have = True
-        if res <= tol:
-            break
-    return best_q, total, best
-
-
-@njit(cache=True, parallel=True)
-def _limited_batch(
-    origins,
-    axes,
-    lo,
-    hi,
-    starts,
-    targets,
-    straight,
-    tol,
-    max_iter,
-    stall,
-    window,
-    tw,
-    restarts,
-    q_out,
-    it_out,
-    res_out,
-):
-    """:func:`_limited_one` for every row of ``targets`` ``(k, 3)``; start ``starts[i]`` or
-    ``starts[0]`` (``starts`` is ``(k, n)`` or ``(1, n)``). Writes row ``i`` of each output."""
-    k = targets.shape[0]
-    shared = starts.shape[0] == 1
-    for i in prange(k):
-        s = starts[0] if shared else starts[i]
-        q, it, res = _limited_one(
-            origins,
-            axes,
-            lo,
-            hi,
-            s,
-            straight,
-            targets[i],
-            tol,
-            max_iter,
-            stall,
-            window,
-            tw,
-            restarts,
-        )
-        q_out[i] = q
-        it_out[i] = it
-        res_out[i] = res
-
-
-@njit(cache=True)
-def _tip_distance(origins, axes, q, target) -> float:
-    n = axes.shape[0]
-    _, p = fabrik.place_chain(origins, axes, q)
-    return np.sqrt(np.sum((p[n] - target) ** 2))
-
-
-@njit(cache=True)
-def _near_target(obs_c, obs_r, target, distance, mask) -> None:
-    """Set ``mask[i]`` for the spheres whose surface is within ``distance`` [m] of ``target``."""
-    for i in range(obs_c.shape[0]):
-        d0 = obs_c[i, 0] - target[0]
-        d1 = obs_c[i, 1] - target[1]
-        d2 = obs_c[i, 2] - target[2]
-        lim = distance + obs_r[i]
-        if d0 * d0 + d1 * d1 + d2 * d2 <= lim * lim:
-            mask[i] = True
-
-
-@njit(cache=True)
-def _vo_one(
-    origins,
-    axes,
-    lo,
-    hi,
-    start,
-    bent,
-    target,
-    tol,
-    max_iter,
-    window,
-    weights,
-    item_start,
-    item_kind,
-    item_vec,
-    item_len,
-    item_rho,
-    extent,
-    obs_c,
-    obs_r,
-    obs_v,
-    cover_start,
-    cover_local,
-    cover_r,
-    cover_check,
-    inflate,
-    link_r,
-    cap_frame,
-    cap_a,
-    cap_b,
-    cap_rad,
-    self_check,
-    margin,
-    near,
-    rounds,
-):
-    """One VO-FABRIK IK query against a working set of the spheres.
-
-    The working set starts with the spheres within ``near`` [m] of the arm at ``start`` and of
-    the target. Each round tries every tip weight from ``start``, then from ``bent`` (when it
-    differs), against the working set; a configuration counts only when the exact capsule check
-    against *all* spheres finds it clear by ``margin``. A configuration that fails that check adds
-    the spheres within ``near`` of it to the set, and the next round retries (at most ``rounds``
-    rounds; none when nothing was added or the target was reached).
-
-    Returns:
-        ``(q (n,), iterations, residual [m], clearance [m], working set size)``: the closest clear
-        configuration, else ``start``.
-    """
-    m = obs_c.shape[0]
-    best_q = start.copy()
-    best = _tip_distance(origins, axes, start, target)
-    best_d = safety.clearance(
-        origins, axes, cap_frame, cap_a, cap_b, cap_rad, self_check, start, obs_c, obs_r, np.inf
-    )[0]
-    mask = np.zeros(m, dtype=np.bool_)
-    idx = safety.near_spheres(
-        origins, axes, cap_frame, cap_a, cap_b, cap_rad, start, obs_c, obs_r, obs_v, 0.0, 0.0, near
-    )
-    for i in idx:
-        mask[i] = True
-    _near_target(obs_c, obs_r, target, near, mask)
-    total = 0
-    nseeds = 1 if _equal(bent, start) else 2
-    count = 0
-    for _ in range(rounds):
-        count = 0
-        for i in range(m):
-            if mask[i]:
-                count += 1
-        ws_c = np.empty((count, 3))
-        ws_r = np.empty(count)
-        c = 0
-        for i in range(m):
-            if mask[i]:
-                ws_c[c] = obs_c[i]
-                ws_r[c] = obs_r[i]
-                c += 1
-        added = False
-        for s in range(nseeds):
-            init = start if s == 0 else bent
-            for w in range(weights.shape[0]):
-                if best <= tol:
-                    break
-                q, it, res, found = vo.vo_solve(
-                    origins,
-                    axes,
-                    lo,
-                    hi,
-                    start,
-                    init,
-                    target,
-                    tol,
-                    max_iter,
-                    max_iter,  # no stop on a stuck chain: a query has no other try to go to
-                    window,
-                    weights[w],
-                    0.0,
-                    item_start,
-                    item_kind,
-                    item_vec,
-                    item_len,
-                    item_rho,
-                    extent,
-                    ws_c,
-                    ws_r,
-                    cover_start,
-                    cover_local,
-                    cover_r,
-                    cover_check,
-                    inflate,
-                    link_r,
-                )
-                total += it
-                if not found or res >= best:
-                    continue
-                d = safety.clearance(
-                    origins,
-                    axes,
-                    cap_frame,
-                    cap_a,
-                    cap_b,
-                    cap_rad,
-                    self_check,
-                    q,
-                    obs_c,
-                    obs_r,
-                    np.inf,
-                )[0]
-                if d >= margin:
-                    best_q = q
-                    best = res
-                    best_d = d
-                else:
-                    idx = safety.near_spheres(
-                        origins,
-                        axes,
-                        cap_frame,
-                        cap_a,
-                        cap_b,
-                        cap_rad,
-                        q,
-                        obs_c,
-                        obs_r,
-                        obs_v,
-                        0.0,
-                        0.0,
-                        near,
-                    )
-                    for i in idx:
-                        if not mask[i]:
-                            mask[i] = True
-                            added = True
-        if best <= tol or not added:
-            break
-    return best_q, total, best, best_d, count
-
-
-@njit(cache=True, parallel=True)
-def _vo_batch(
-    origins,
-    axes,
-    lo,
-    hi,
-    starts,
-    bents,
-    targets,
-    tol,
-    max_iter,
-    window,
-    weights,
-    item_start,
-    item_kind,
-    item_vec,
-    item_len,
-    item_rho,
-    extent,
-    obs_c,
-    obs_r,
-    obs_v,
-    cover_start,
-    cover_local,
-    cover_r,
-    cover_check,
-    inflate,
-    link_r,
-    cap_frame,
-    cap_a,
-    cap_b,
-    cap_rad,
-    self_check,
-    margin,
-    near,
-    rounds,
-    q_out,
-    it_out,
-    res_out,
-    clear_out,
-    ws_out,
-):
-    """:func:`_vo_one` for every row of ``targets`` ``(k, 3)``; writes row ``i`` of each output."""
-    k = targets.shape[0]
-    shared = starts.shape[0] == 1
-    for i in prange(k):
-        s = starts[0] if shared else starts[i]
-        b = bents[0] if shared else bents[i]
-        q, it, res, d, ws = _vo_one(
-            origins,
-            axes,
-            lo,
-            hi,
-            s,
-            b,
-            targets[i],
-            tol,
-            max_iter,
-            window,
-            weights,
-            item_start,
-            item_kind,
-            item_vec,
-            item_len,
-            item_rho,
-            extent,
-            obs_c,
-            obs_r,
-            obs_v,
-            cover_start,
-            cover_local,
-            cover_r,
-            cover_check,
-            inflate,
-            link_r,
-            cap_frame,
-            cap_a,
-            cap_b,
-            cap_rad,
-            self_check,
-            margin,
-            near,
-            rounds,
-        )
-        q_out[i] = q
-        it_out[i] = it
-        res_out[i] = res
-        clear_out[i] = d
-        ws_out[i] = ws
 
 
 # ---- the API --------------------------------------------------------------------------------
@@ -561,7 +202,7 @@ def solve_ik_batch(
     if k and scene is None:
         straight = np.clip(np.zeros(n), robot.lower, robot.upper)
         with _threads(threads):
-            _limited_batch(
+            limited_batch(
                 robot.origins,
                 robot.axes,
                 _f64(robot.lower),
@@ -663,7 +304,7 @@ def _scene_batch(
         if seed.is_straight_retraction(pts, pts[0] + 0.5 * (pts[-1] - pts[0])):
             bents[r] = seed.straight_seed(robot, starts[r], lo, hi)
     with _threads(threads):
-        _vo_batch(
+        vo_batch(
             robot.origins,
             robot.axes,
             lo,

@@ -26,13 +26,8 @@ from vofabrik.ik.fabrik import (
     place_chain,
     place_joint,
 )
-from vofabrik.ik.vo import (
-    PAD,
-    backward_pass_deflect,
-    joint_intervals,
-    lookahead_intervals,
-    place_covers,
-)
+from vofabrik.ik.vo import backward_pass_deflect
+from vofabrik.ik.vo_intervals import PAD, joint_intervals, lookahead_intervals, place_covers
 from vofabrik.robot.kinematics import compose
 
 

@@ -28,6 +28,7 @@ from vofabrik.planning.near import capsule_segments, filter_superset
 from vofabrik.robot.kinematics import points
 from vofabrik.safety import configuration as safety
 from vofabrik.safety import motion as motion_check
+from vofabrik.safety import motion_bounds
 
 #: :func:`first_velocity_step`'s outcomes: the step moved; the step left the usual path.
 MOVED = 0
@@ -235,7 +236,7 @@ def first_velocity_step(
         if progress < 0.1 * step_len and resid > 0.5 * step_len:
             continue  # neither progress nor the step the tip's VO asked for
         # the motion check against the near spheres (static), as Run.motion decides it
-        reuse = motion_check.motion_reach(
+        reuse = motion_bounds.motion_reach(
             origins, axes, cap_frame, cap_a, cap_b, cap_r, q, q_new, reach, need, res, near_d,
             True,
         )[1]  # fmt: skip

@@ -19,6 +19,7 @@ from vofabrik.robot import kinematics
 from vofabrik.robot.model import Robot
 from vofabrik.safety import configuration as safety
 from vofabrik.safety import motion as motion_check
+from vofabrik.safety import motion_bounds
 from vofabrik.scene.scene import Scene
 
 
@@ -230,7 +231,7 @@ class RunQueries:
         # travel where the whole-arm bound is loose, as where base joints turn); when that fits
         # in NEAR the end check's verdict and the motion check's per-capsule lists (hence every
         # figure) come out the same from the step's near spheres
-        bound, fits = motion_check.motion_reach(
+        bound, fits = motion_bounds.motion_reach(
             r.origins, r.axes, c.frame, c.a, c.b, c.radius, q0, q1, a.cm.reach, self.need,
             self.res, NEAR, static,
         )  # fmt: skip
