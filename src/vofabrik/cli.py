@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -424,6 +425,25 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vofabrik", description=__doc__.split("\n")[0])
     p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True)
+    _add_ik(sub)
+    _add_plan(sub)
+    _add_srdf(sub)
+    ex = sub.add_parser("experiment", help="the paper's cavity experiment and its Table 1")
+    ex.add_argument(
+        "-o",
+        "--output",
+        default="out/experiment",
+        help="folder for the trajectories and the table (default out/experiment)",
+    )
+    ex.add_argument("--no-check", action="store_true", help="skip the independent FCL check")
+    ex.set_defaults(func=_cmd_experiment)
+    _add_viz(sub)
+    _add_sweep(sub)
+    return p
+
+
+def _add_ik(sub: Any) -> None:
+    """The ``ik`` and ``demo`` commands."""
     ik = sub.add_parser("ik", help="solve joint-limited IK for tip targets")
     ik.add_argument("target", nargs="+", help="tip target x,y,z in metres (base frame)")
     ik.add_argument("--robot", default="float_arm", help="built-in name or URDF path")
@@ -434,6 +454,10 @@ def build_parser() -> argparse.ArgumentParser:
     ik.set_defaults(func=_cmd_ik)
     demo = sub.add_parser("demo", help="IK for the built-in Float Arm to a few targets")
     demo.set_defaults(func=_cmd_demo)
+
+
+def _add_plan(sub: Any) -> None:
+    """The ``plan`` and ``check`` commands."""
     pl = sub.add_parser("plan", help="plan a scene file; write the trajectory (JSON)")
     pl.add_argument("scene", help="scene YAML file, or a built-in scene name (cavity-extended)")
     pl.add_argument("-o", "--output", required=True, help="trajectory file to write")
@@ -464,6 +488,10 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("scene")
     ck.add_argument("trajectory")
     ck.set_defaults(func=_cmd_check)
+
+
+def _add_srdf(sub: Any) -> None:
+    """The ``srdf`` command."""
     sr = sub.add_parser(
         "srdf", help="write an SRDF of the link pairs to leave unchecked, for review (MoveIt's)"
     )
@@ -485,15 +513,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="also disable the pairs clear in every sample (MoveIt's 'Never'; review them)",
     )
     sr.set_defaults(func=_cmd_srdf)
-    ex = sub.add_parser("experiment", help="the paper's cavity experiment and its Table 1")
-    ex.add_argument(
-        "-o",
-        "--output",
-        default="out/experiment",
-        help="folder for the trajectories and the table (default out/experiment)",
-    )
-    ex.add_argument("--no-check", action="store_true", help="skip the independent FCL check")
-    ex.set_defaults(func=_cmd_experiment)
+
+
+def _add_viz(sub: Any) -> None:
+    """The ``plot`` and ``animate`` commands."""
     pt = sub.add_parser("plot", help="draw a scene and trajectory (PNG/SVG/PDF; extra viz)")
     pt.add_argument("scene", help="scene YAML file, or a built-in scene name")
     pt.add_argument("trajectory", nargs="?", help="trajectory file (default: draw the start)")
@@ -518,6 +541,10 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--no-steps", action="store_true", help="the 3D view only")
     an.add_argument("--quiet", action="store_true", help="no progress bar")
     an.set_defaults(func=_cmd_animate)
+
+
+def _add_sweep(sub: Any) -> None:
+    """The ``sweep`` and ``view`` commands."""
     sw = sub.add_parser("sweep", help="plan many runs (scenes or a grid of goals); one table")
     sw.add_argument("sweep", help="sweep file (YAML), see docs/sweep.md")
     sw.add_argument("-o", "--output", required=True, help="results table: .csv or .parquet")
@@ -544,7 +571,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--light", action="store_true", help="plain lighting (fast in software-rendered browsers)"
     )
     vw.set_defaults(func=_cmd_view)
-    return p
 
 
 def _version() -> str:

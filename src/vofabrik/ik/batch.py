@@ -200,26 +200,7 @@ def solve_ik_batch(
         spheres=np.zeros(k, dtype=np.int64),
     )
     if k and scene is None:
-        straight = np.clip(np.zeros(n), robot.lower, robot.upper)
-        with _threads(threads):
-            limited_batch(
-                robot.origins,
-                robot.axes,
-                _f64(robot.lower),
-                _f64(robot.upper),
-                starts,
-                goals,
-                straight,
-                float(tol),
-                int(max_iter),
-                fabrik.STALL_ITER,
-                fabrik.PULL_WINDOW,
-                fabrik.TIP_WEIGHT,
-                bool(restarts),
-                out.q,
-                out.iterations,
-                out.residual,
-            )
+        _limited(robot, starts, goals, float(tol), int(max_iter), bool(restarts), threads, out)
     elif k and scene is not None:
         _scene_batch(robot, scene, starts, goals, float(tol), int(max_iter), threads, out)
     return BatchResult(
@@ -230,6 +211,39 @@ def solve_ik_batch(
         clearance=_frozen(out.clearance),
         spheres=_frozen(out.spheres),
     )
+
+
+def _limited(
+    robot: Robot,
+    starts: np.ndarray,
+    goals: np.ndarray,
+    tol: float,
+    max_iter: int,
+    restarts: bool,
+    threads: int | None,
+    out: _Outputs,
+) -> None:
+    """The queries without a scene (``solve_ik``'s joint-limited FABRIK); fills ``out``."""
+    straight = np.clip(np.zeros(robot.n_joints), robot.lower, robot.upper)
+    with _threads(threads):
+        limited_batch(
+            robot.origins,
+            robot.axes,
+            _f64(robot.lower),
+            _f64(robot.upper),
+            starts,
+            goals,
+            straight,
+            tol,
+            max_iter,
+            fabrik.STALL_ITER,
+            fabrik.PULL_WINDOW,
+            fabrik.TIP_WEIGHT,
+            restarts,
+            out.q,
+            out.iterations,
+            out.residual,
+        )
 
 
 @dataclass(frozen=True)
@@ -271,38 +285,15 @@ def _scene_batch(
     threads: int | None,
     out: _Outputs,
 ) -> None:
-    """The queries with a scene (see :func:`_vo_one`); fills ``out``."""
+    """The queries with a scene (the VO-FABRIK kernel of :mod:`vofabrik.ik.batch_kernels`);
+    fills ``out``."""
     cm = CollisionModel.from_robot(robot)
     caps = robot.capsules
     obs_c = _f64(scene.spheres.centers)
     obs_r = _f64(scene.spheres.radii)
     margin = float(scene.margin)
     lo, hi = _f64(robot.lower), _f64(robot.upper)
-    bents = np.array(starts)
-    for r in range(starts.shape[0]):
-        d = safety.clearance(
-            robot.origins,
-            robot.axes,
-            caps.frame,
-            caps.a,
-            caps.b,
-            caps.radius,
-            robot.self_check,
-            starts[r],
-            obs_c,
-            obs_r,
-            np.inf,
-        )[0]
-        if d < margin:
-            raise InvalidInputError(
-                "q0" if starts.shape[0] == 1 else f"q0[{r}]",
-                [round(float(v), 6) for v in starts[r]],
-                f"in collision: clearance {d:.4f} m is below the scene's margin {margin} m",
-            )
-        pts = robot.forward_kinematics(starts[r])
-        # the planner's bent seed of a straight chain (any target: it only breaks the symmetry)
-        if seed.is_straight_retraction(pts, pts[0] + 0.5 * (pts[-1] - pts[0])):
-            bents[r] = seed.straight_seed(robot, starts[r], lo, hi)
+    bents = _bent_starts(robot, starts, obs_c, obs_r, margin, lo, hi)
     with _threads(threads):
         vo_batch(
             robot.origins,
@@ -345,6 +336,46 @@ def _scene_batch(
             out.clearance,
             out.spheres,
         )
+
+
+def _bent_starts(
+    robot: Robot,
+    starts: np.ndarray,
+    obs_c: np.ndarray,
+    obs_r: np.ndarray,
+    margin: float,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> np.ndarray:
+    """Each start's second start: the planner's bent seed of a straight chain, else the start
+    itself. Raises when a start is closer than the margin to an obstacle or the arm."""
+    caps = robot.capsules
+    bents = np.array(starts)
+    for r in range(starts.shape[0]):
+        d = safety.clearance(
+            robot.origins,
+            robot.axes,
+            caps.frame,
+            caps.a,
+            caps.b,
+            caps.radius,
+            robot.self_check,
+            starts[r],
+            obs_c,
+            obs_r,
+            np.inf,
+        )[0]
+        if d < margin:
+            raise InvalidInputError(
+                "q0" if starts.shape[0] == 1 else f"q0[{r}]",
+                [round(float(v), 6) for v in starts[r]],
+                f"in collision: clearance {d:.4f} m is below the scene's margin {margin} m",
+            )
+        pts = robot.forward_kinematics(starts[r])
+        # the planner's bent seed of a straight chain (any target: it only breaks the symmetry)
+        if seed.is_straight_retraction(pts, pts[0] + 0.5 * (pts[-1] - pts[0])):
+            bents[r] = seed.straight_seed(robot, starts[r], lo, hi)
+    return bents
 
 
 def _status(robot: Robot, goals: np.ndarray, res: np.ndarray, tol: float) -> np.ndarray:

@@ -81,17 +81,7 @@ def solve_ik(
             or orientation target, or a q0 closer than the margin to an obstacle or the arm.
         JointLimitError: q0 outside the limits.
     """
-    if isinstance(target, goals.Goal):
-        spec: goals.Goal | None = target
-    elif direction is not None or orientation is not None:
-        spec = goals.Goal(
-            as_point(target, "target"),
-            direction,  # type: ignore[arg-type]
-            orientation,  # type: ignore[arg-type]
-            angle_tolerance,
-        )
-    else:
-        spec = None
+    spec = _goal_spec(target, direction, orientation, angle_tolerance)
     goal = as_point(spec.position if spec is not None else target, "target")
     if scene is not None:
         if spec is not None and (spec.direction is not None or spec.orientation is not None):
@@ -115,6 +105,31 @@ def solve_ik(
         if restarts:  # and a gentle arc, which breaks the straight chain's symmetry
             starts.append(np.clip(np.full(robot.n_joints, ARC), robot.lower, robot.upper))
         return _solve_oriented(robot, spec, starts, float(tol), int(max_iter))
+    return _solve_position(robot, goal, starts, float(tol), int(max_iter))
+
+
+def _goal_spec(
+    target: object, direction: object | None, orientation: object | None, angle_tolerance: float
+) -> goals.Goal | None:
+    """The target as a :class:`vofabrik.goal.Goal` when it is one or has a direction or
+    orientation, else None (a position target)."""
+    if isinstance(target, goals.Goal):
+        return target
+    if direction is not None or orientation is not None:
+        return goals.Goal(
+            as_point(target, "target"),
+            direction,  # type: ignore[arg-type]
+            orientation,  # type: ignore[arg-type]
+            angle_tolerance,
+        )
+    return None
+
+
+def _solve_position(
+    robot: Robot, goal: np.ndarray, starts: list[np.ndarray], tol: float, max_iter: int
+) -> IKResult:
+    """Joint-limited FABRIK to the position ``goal`` from each start in turn (repeats skipped):
+    the first that converges wins, else the closest."""
     total = 0
     best: tuple[np.ndarray, float] | None = None
     for k, s in enumerate(starts):
@@ -127,8 +142,8 @@ def solve_ik(
             robot.upper,
             s,
             goal,
-            float(tol),
-            int(max_iter),
+            tol,
+            max_iter,
             STALL_ITER,
             PULL_WINDOW,
             TIP_WEIGHT,

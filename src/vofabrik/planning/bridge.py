@@ -303,6 +303,15 @@ def _retime(run: Run, path: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
+def _to_goal(run: Run, goal: np.ndarray, t: float, max_steps: int) -> list[np.ndarray] | None:
+    """The walk from the first home whose walk ends with the tip at ``goal``; None: none does."""
+    for s in _seeds(run):
+        fwd = walk(run, s, goal, t, max_steps)
+        if np.linalg.norm(run.tip(fwd[-1]) - goal) <= run.scene.tolerance:
+            return fwd
+    return None
+
+
 def plan_bridge(
     run: Run,
     q: np.ndarray,
@@ -331,14 +340,10 @@ def plan_bridge(
     if len(run.arr.moving):
         return _failed(BridgeStatus.MOVING_OBSTACLES, "the scene has moving obstacles", n)
     # 1. a configuration with the tip at the goal, planned from a home
-    there = None
-    for s in _seeds(run):
-        fwd = walk(run, s, goal, t, settings.max_steps)
-        if np.linalg.norm(run.tip(fwd[-1]) - goal) <= run.scene.tolerance:
-            there = fwd[-1]
-            break
-    if there is None:
+    fwd = _to_goal(run, goal, t, settings.max_steps)
+    if fwd is None:
         return _failed(BridgeStatus.NO_GOAL_CONFIGURATION, "no home leads to the goal", n)
+    there = fwd[-1]
     # 2. backwards from there towards the stuck tip, then on towards each of ``retreat``,
     # keeping the slack spread; 3. after each, try to connect the stuck configuration to the
     # end of the backward plan through joint space (farther from the passage is easier): a

@@ -420,24 +420,12 @@ def plan_tip_path(
             if a is None or b is None:
                 reason = f"no clear tip path found ({nodes} nodes, {samples} samples)"
                 break
-            ends = (a.branch(ka)[::-1], b.branch(kb))
-            if a is tb:
-                ends = (b.branch(kb)[::-1], a.branch(ka))
-            path = np.array(ends[0] + ends[1][1:])
-            for pts in (_smooth(space, path, rrt.step), _dense(path, rrt.step)):
-                confs = _chain(ik_scene, pts, q0)
-                if confs is not None:
-                    lengths = np.linalg.norm(np.diff(np.vstack([start, pts]), axis=0), axis=1)
-                    return TipPath(
-                        TipPathStatus.FOUND,
-                        pts,
-                        confs,
-                        "",
-                        nodes,
-                        samples,
-                        float(np.sum(lengths)),
-                        time.perf_counter() - t0,
-                    )
+            path = _joined(a, ka, b, kb, tb)
+            found = _followed(ik_scene, space, path, start, q0, rrt.step)
+            if found is not None:
+                pts, confs, length = found
+                took = time.perf_counter() - t0
+                return TipPath(TipPathStatus.FOUND, pts, confs, "", nodes, samples, length, took)
             bad = _first_refused(ik_scene, _dense(path, rrt.step), q0)
             space.banned.append(bad)
             reason = (
@@ -445,6 +433,28 @@ def plan_tip_path(
                 f"({nodes} nodes, {samples} samples, {len(space.banned)} tries)"
             )
     return _no_path(reason, t0, nodes, samples, n)
+
+
+def _joined(a: _Tree, ka: int, b: _Tree, kb: int, tb: _Tree) -> np.ndarray:
+    """The tip path through the two trees' branches that met (``ka`` in ``a``, ``kb`` in
+    ``b``), from the start's tree to the goal's (``tb``)."""
+    ends = (a.branch(ka)[::-1], b.branch(kb))
+    if a is tb:
+        ends = (b.branch(kb)[::-1], a.branch(ka))
+    return np.array(ends[0] + ends[1][1:])
+
+
+def _followed(
+    ik_scene: Scene, space: _Space, path: np.ndarray, start: np.ndarray, q0: np.ndarray, step: float
+) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The path shortcut (else only cut into waypoints ``step`` apart) that the IK follows in a
+    chain from ``q0``: its waypoints, configurations and length [m]; None when it refuses both."""
+    for pts in (_smooth(space, path, step), _dense(path, step)):
+        confs = _chain(ik_scene, pts, q0)
+        if confs is not None:
+            lengths = np.linalg.norm(np.diff(np.vstack([start, pts]), axis=0), axis=1)
+            return pts, confs, float(np.sum(lengths))
+    return None
 
 
 def _dense(path: np.ndarray, step: float) -> np.ndarray:

@@ -255,7 +255,6 @@ def plan_oriented(
     bridge fallback was asked for (it serves position goals only; the reason says so).
     """
     scene = run.scene
-    positions, times, steps = out
     tip_paths = [] if tip_paths is None else tip_paths
     if ended:
         return q, t, True, oriented_record(run, spec, GoalStatus.SKIPPED, 0, q)
@@ -299,39 +298,68 @@ def plan_oriented(
             break
         if sensing is not None:
             sensing.update(t)
-        t0 = jit.clock()
-        if target is None:
-            res = run.step_oriented(q, spec, t)
-        else:
-            moved = run.step(q, target, t)
-            res = None if moved is None else (*moved, tipgoal.angle_error(spec, run.pose(moved[0])))
-        elapsed = jit.clock() - t0
-        if res is None:
+        stepped = _step(run, gi, spec, q, t, target)
+        if stepped is None:
             status, reason = GoalStatus.BLOCKED, "the arm could not stay clear"
             ended = True
             break
-        q_new, st, iters, resid, clear, sub, new_ang = res
-        t = t + scene.time_step
-        rec = StepRecord(
-            t,
-            gi,
-            st,
-            elapsed,
-            iters,
-            resid,
-            clear,
-            float(np.max(np.abs(q_new - q))),
-            sub,
-            float(new_ang),
-        )
-        q = q_new
-        positions.append(q.copy())
-        times.append(t)
-        steps.append(rec)
-        if sensing is not None:
-            sensing.commit()
+        q, rec = stepped
+        t = rec.time
+        _record(out, q, rec, sensing, on_step)
         n_steps += 1
         since += 1
-        if on_step is not None:
-            on_step(rec)
     return q, t, ended, oriented_record(run, spec, status, n_steps, q, reason, method)
+
+
+def _record(
+    out: tuple[list, list, list],
+    q: np.ndarray,
+    rec: StepRecord,
+    sensing: Sensing | None,
+    on_step: Callable[[StepRecord], None] | None,
+) -> None:
+    """Append the step to ``out`` (positions, times, steps), commit the sensed frame, report."""
+    positions, times, steps = out
+    positions.append(q.copy())
+    times.append(rec.time)
+    steps.append(rec)
+    if sensing is not None:
+        sensing.commit()
+    if on_step is not None:
+        on_step(rec)
+
+
+def _step(
+    run: OrientedRun,
+    gi: int,
+    spec: tipgoal.Goal,
+    q: np.ndarray,
+    t: float,
+    target: np.ndarray | None,
+) -> tuple[np.ndarray, StepRecord] | None:
+    """One step from ``q`` at ``t``: oriented towards ``spec``, or a position step towards a tip
+    path's ``target``. Returns the new configuration and the step's record (at ``t`` plus the
+    time step), or None when the arm could not stay clear."""
+    t0 = jit.clock()
+    if target is None:
+        res = run.step_oriented(q, spec, t)
+    else:
+        moved = run.step(q, target, t)
+        res = None if moved is None else (*moved, tipgoal.angle_error(spec, run.pose(moved[0])))
+    elapsed = jit.clock() - t0
+    if res is None:
+        return None
+    q_new, st, iters, resid, clear, sub, new_ang = res
+    rec = StepRecord(
+        t + run.scene.time_step,
+        gi,
+        st,
+        elapsed,
+        iters,
+        resid,
+        clear,
+        float(np.max(np.abs(q_new - q))),
+        sub,
+        float(new_ang),
+    )
+    return q_new, rec

@@ -295,6 +295,49 @@ def parse_chain(
     urdf = _load(text, src)
     parent_joint, children, links = _tree(urdf, src)
     order = [lk.name for lk in urdf.robot.links]
+    base_link, tip_link = _ends(base_link, tip_link, parent_joint, children, links, order, src)
+    path = _path(base_link, tip_link, parent_joint, src)
+    link_by_name = {lk.name: lk for lk in urdf.robot.links}
+    chain = _Chain(base_link, link_by_name, _capsule_xml(text), ctx)
+    for j in path:
+        chain.add_joint(j, src)
+    if not chain.names:
+        raise UrdfError(f"no revolute joint between {base_link!r} and {tip_link!r}", source=src)
+    chain.origins.append(chain.acc)
+    chain.link_names.append(tip_link)
+    capsules = chain.capsules()
+    origins_a, axes_a = np.array(chain.origins), np.array(chain.axes)
+    lower_a, upper_a = np.array(chain.lower), np.array(chain.upper)
+    return {
+        "name": urdf.robot.name or "robot",
+        "joint_names": tuple(chain.names),
+        "link_names": tuple(chain.link_names),
+        "origins": origins_a,
+        "axes": axes_a,
+        "lower": lower_a,
+        "upper": upper_a,
+        "velocity": np.array(chain.velocity),
+        "capsules": capsules,
+        "link_frames": chain.link_frames,
+        "urdf": text,
+        "mesh_paths": dict(ctx.paths),
+        "mesh_covers": tuple(ctx.covers),
+        "all_links": tuple(order),
+        "always_in_contact": always_in_contact(origins_a, axes_a, lower_a, upper_a, capsules),
+    }
+
+
+def _ends(
+    base_link: str | None,
+    tip_link: str | None,
+    parent_joint: dict,
+    children: dict,
+    links: set[str],
+    order: list[str],
+    src: str,
+) -> tuple[str, str]:
+    """The chain's base and tip links: the given ones (checked), else the root and the single
+    leaf below the base."""
     if base_link is None:
         base_link = _root(parent_joint, links, src, order)
     elif base_link not in links:
@@ -310,95 +353,96 @@ def parse_chain(
         tip_link = leaves[0]
     elif tip_link not in links:
         raise UnknownNameError("link", tip_link, order)
-    path = _path(base_link, tip_link, parent_joint, src)
-    link_by_name = {lk.name: lk for lk in urdf.robot.links}
-    capsule_ext = _capsule_xml(text)
+    return base_link, tip_link
 
-    origins: list[np.ndarray] = []
-    axes: list[np.ndarray] = []
-    lower: list[float] = []
-    upper: list[float] = []
-    velocity: list[float] = []
-    names: list[str] = []
-    link_names = [base_link]
-    frame_idx, ca, cb, cr, cl = [], [], [], [], []
-    acc = np.eye(4)  # current link frame relative to the last moving frame
 
-    link_frames: dict[str, int] = {}
+class _Chain:
+    """The revolute chain as its joints are walked base to tip: each moving joint's frame, axis
+    and limits, and each link's capsules in the frame of the last moving joint before it."""
 
-    def add_geometry(link_name: str) -> None:
-        link_frames[link_name] = len(origins)
-        for a, b, r in _link_capsules(link_by_name[link_name], capsule_ext.get(link_name, []), ctx):
-            frame_idx.append(len(origins))
-            ca.append(acc[:3, :3] @ a + acc[:3, 3])
-            cb.append(acc[:3, :3] @ b + acc[:3, 3])
-            cr.append(r)
-            cl.append(link_name)
+    def __init__(
+        self,
+        base_link: str,
+        link_by_name: dict[str, Any],
+        capsule_ext: dict[str, list[tuple[np.ndarray, float, float]]],
+        ctx: _MeshContext,
+    ):
+        self.link_by_name, self.capsule_ext, self.ctx = link_by_name, capsule_ext, ctx
+        self.origins: list[np.ndarray] = []
+        self.axes: list[np.ndarray] = []
+        self.lower: list[float] = []
+        self.upper: list[float] = []
+        self.velocity: list[float] = []
+        self.names: list[str] = []
+        self.link_names = [base_link]
+        self.frame_idx: list[int] = []
+        self.ca: list[np.ndarray] = []
+        self.cb: list[np.ndarray] = []
+        self.cr: list[float] = []
+        self.cl: list[str] = []
+        self.acc = np.eye(4)  # current link frame relative to the last moving frame
+        self.link_frames: dict[str, int] = {}
+        self.add_geometry(base_link)
 
-    add_geometry(base_link)
-    for j in path:
+    def add_geometry(self, link_name: str) -> None:
+        self.link_frames[link_name] = len(self.origins)
+        acc = self.acc
+        ext = self.capsule_ext.get(link_name, [])
+        for a, b, r in _link_capsules(self.link_by_name[link_name], ext, self.ctx):
+            self.frame_idx.append(len(self.origins))
+            self.ca.append(acc[:3, :3] @ a + acc[:3, 3])
+            self.cb.append(acc[:3, :3] @ b + acc[:3, 3])
+            self.cr.append(r)
+            self.cl.append(link_name)
+
+    def add_joint(self, j: Any, src: str) -> None:
         t = _origin(j.origin)
         _finite(t, "origin", src, j.name)
         if j.type == "fixed":
-            acc = acc @ t
-            add_geometry(j.child)
-            continue
+            self.acc = self.acc @ t
+            self.add_geometry(j.child)
+            return
         if j.type not in _MOVING:
             raise UnsupportedJointError(j.name, j.type, source=src)
-        axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float)
-        if axis.shape != (3,):
-            raise UrdfError(
-                f"axis of {j.name!r} needs 3 numbers, got {axis.tolist()}",
-                source=src,
-                element=j.name,
-            )
-        _finite(axis, "axis", src, j.name)
-        biggest = float(np.max(np.abs(axis)))
-        if biggest > 1.0:  # scale first, so that huge components do not overflow the norm
-            axis = axis / biggest
-        norm = float(np.linalg.norm(axis))
-        if norm < 1e-12:
-            raise UrdfError(f"joint {j.name!r} has a zero axis", source=src, element=j.name)
+        axis = _unit_axis(j, src)
         lo, hi, vel = _limits(j, src)
-        origins.append(acc @ t)
-        axes.append(axis / norm)
-        lower.append(lo)
-        upper.append(hi)
-        velocity.append(vel)
-        names.append(j.name)
-        link_names.append(j.child)
-        acc = np.eye(4)
-        add_geometry(j.child)
-    if not names:
-        raise UrdfError(f"no revolute joint between {base_link!r} and {tip_link!r}", source=src)
-    origins.append(acc)
-    link_names.append(tip_link)
-    capsules = LinkCapsules(
-        frame=np.array(frame_idx, dtype=np.int64),
-        a=np.array(ca, dtype=np.float64).reshape(-1, 3),
-        b=np.array(cb, dtype=np.float64).reshape(-1, 3),
-        radius=np.array(cr, dtype=np.float64),
-        link=tuple(cl),
-    )
-    origins_a, axes_a = np.array(origins), np.array(axes)
-    lower_a, upper_a = np.array(lower), np.array(upper)
-    return {
-        "name": urdf.robot.name or "robot",
-        "joint_names": tuple(names),
-        "link_names": tuple(link_names),
-        "origins": origins_a,
-        "axes": axes_a,
-        "lower": lower_a,
-        "upper": upper_a,
-        "velocity": np.array(velocity),
-        "capsules": capsules,
-        "link_frames": link_frames,
-        "urdf": text,
-        "mesh_paths": dict(ctx.paths),
-        "mesh_covers": tuple(ctx.covers),
-        "all_links": tuple(order),
-        "always_in_contact": always_in_contact(origins_a, axes_a, lower_a, upper_a, capsules),
-    }
+        self.origins.append(self.acc @ t)
+        self.axes.append(axis)
+        self.lower.append(lo)
+        self.upper.append(hi)
+        self.velocity.append(vel)
+        self.names.append(j.name)
+        self.link_names.append(j.child)
+        self.acc = np.eye(4)
+        self.add_geometry(j.child)
+
+    def capsules(self) -> LinkCapsules:
+        return LinkCapsules(
+            frame=np.array(self.frame_idx, dtype=np.int64),
+            a=np.array(self.ca, dtype=np.float64).reshape(-1, 3),
+            b=np.array(self.cb, dtype=np.float64).reshape(-1, 3),
+            radius=np.array(self.cr, dtype=np.float64),
+            link=tuple(self.cl),
+        )
+
+
+def _unit_axis(j: Any, src: str) -> np.ndarray:
+    """The joint's axis, normalised (default ``x``)."""
+    axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, float)
+    if axis.shape != (3,):
+        raise UrdfError(
+            f"axis of {j.name!r} needs 3 numbers, got {axis.tolist()}",
+            source=src,
+            element=j.name,
+        )
+    _finite(axis, "axis", src, j.name)
+    biggest = float(np.max(np.abs(axis)))
+    if biggest > 1.0:  # scale first, so that huge components do not overflow the norm
+        axis = axis / biggest
+    norm = float(np.linalg.norm(axis))
+    if norm < 1e-12:
+        raise UrdfError(f"joint {j.name!r} has a zero axis", source=src, element=j.name)
+    return axis / norm
 
 
 def _limits(j: Any, src: str) -> tuple[float, float, float]:

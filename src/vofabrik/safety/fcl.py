@@ -140,6 +140,29 @@ def check(
             f"more than max_samples={max_samples} (is some link geometry far from its joint?)"
         )
     sampler.total = int(total)
+    tips, dirs, rots = _sample_all(sampler, sets, Q, T, n_subs)
+    if progress is not None:
+        progress(sampler.samples, int(total))
+    reached, angles = _goals(scene, trajectory, np.array(tips), dirs, rots, found.add)
+    return CheckReport(
+        ok=not found.items,
+        points=len(Q),
+        samples=int(sampler.samples),
+        distance_queries=int(sampler.queries),
+        min_obstacle_clearance=float(sampler.lowest_obs),
+        min_self_clearance=float(sampler.lowest_self),
+        margin=scene.margin,
+        goals_reached=tuple(reached),
+        violations=tuple(found.items),
+        angle_errors=tuple(angles) if scene.orientations else (),
+    )
+
+
+def _sample_all(
+    sampler: Sampler, sets: FrameSets, Q: np.ndarray, T: np.ndarray, n_subs: list[float]
+) -> tuple[list, list, list]:
+    """Sample every point and the sub-steps between points; returns each point's tip position,
+    last link direction and tip rotation."""
     arm = sampler.arm
     tips, dirs, rots = [], [], []
     for k in range(len(Q)):
@@ -158,21 +181,7 @@ def check(
             sampler.sample(
                 Q[k] + u * (Q[k + 1] - Q[k]), T[k] + u * (T[k + 1] - T[k]), k + u, within
             )
-    if progress is not None:
-        progress(sampler.samples, int(total))
-    reached, angles = _goals(scene, trajectory, np.array(tips), dirs, rots, found.add)
-    return CheckReport(
-        ok=not found.items,
-        points=len(Q),
-        samples=int(sampler.samples),
-        distance_queries=int(sampler.queries),
-        min_obstacle_clearance=float(sampler.lowest_obs),
-        min_self_clearance=float(sampler.lowest_self),
-        margin=scene.margin,
-        goals_reached=tuple(reached),
-        violations=tuple(found.items),
-        angle_errors=tuple(angles) if scene.orientations else (),
-    )
+    return tips, dirs, rots
 
 
 def _check_points(scene: Scene, trajectory: Trajectory, add: AddViolation) -> None:

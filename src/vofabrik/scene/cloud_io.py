@@ -157,20 +157,7 @@ def _read_ply(p: Path) -> np.ndarray:
 def _read_pcd(p: Path) -> np.ndarray:
     src = str(p)
     raw = p.read_bytes()
-    header: dict[str, list[str]] = {}
-    pos = 0
-    while True:
-        end = raw.find(b"\n", pos)
-        if end < 0 or pos > _PCD_HEADER_MAX:
-            raise PointFileError(src, "DATA", None, "no DATA line ending the header")
-        line = raw[pos:end].decode("ascii", errors="replace").strip()
-        pos = end + 1
-        if not line or line.startswith("#"):
-            continue
-        key, *vals = line.split()
-        header[key.upper()] = vals
-        if key.upper() == "DATA":
-            break
+    header, pos = _pcd_header(raw, src)
     fields = header.get("FIELDS")
     if not fields:
         raise PointFileError(src, "FIELDS", None, "missing")
@@ -181,20 +168,7 @@ def _read_pcd(p: Path) -> np.ndarray:
     n = _point_count(src, header)
     data = header["DATA"][0].lower() if header["DATA"] else ""
     if data == "ascii":
-        cols = np.loadtxt(io.StringIO(raw[pos:].decode("ascii")), ndmin=2)
-        if cols.size == 0:
-            cols = cols.reshape(0, sum(counts))
-        if cols.shape[1] != sum(counts):
-            raise PointFileError(
-                src,
-                "DATA",
-                cols.shape[1],
-                f"rows have {cols.shape[1]} values, the header {sum(counts)}",
-            )
-        if len(cols) != n:
-            raise PointFileError(src, "POINTS", n, f"the file has {len(cols)} rows")
-        offs = np.cumsum([0, *counts])
-        return np.stack([cols[:, offs[fields.index(f)]] for f in ("x", "y", "z")], axis=1)
+        return _pcd_ascii(raw[pos:], src, fields, counts, n)
     sizes = _ints(src, "SIZE", header.get("SIZE", []), len(fields))
     types = header.get("TYPE", [])
     if len(types) != len(fields):
@@ -239,6 +213,42 @@ def _read_pcd(p: Path) -> np.ndarray:
     raise PointFileError(
         src, "DATA", " ".join(header["DATA"]), "expected ascii, binary or binary_compressed"
     )
+
+
+def _pcd_header(raw: bytes, src: str) -> tuple[dict[str, list[str]], int]:
+    """The PCD header's values by upper-case key, and where the data after its DATA line starts."""
+    header: dict[str, list[str]] = {}
+    pos = 0
+    while True:
+        end = raw.find(b"\n", pos)
+        if end < 0 or pos > _PCD_HEADER_MAX:
+            raise PointFileError(src, "DATA", None, "no DATA line ending the header")
+        line = raw[pos:end].decode("ascii", errors="replace").strip()
+        pos = end + 1
+        if not line or line.startswith("#"):
+            continue
+        key, *vals = line.split()
+        header[key.upper()] = vals
+        if key.upper() == "DATA":
+            return header, pos
+
+
+def _pcd_ascii(body: bytes, src: str, fields: list[str], counts: list[int], n: int) -> np.ndarray:
+    """The ``(n, 3)`` points of an ASCII PCD body."""
+    cols = np.loadtxt(io.StringIO(body.decode("ascii")), ndmin=2)
+    if cols.size == 0:
+        cols = cols.reshape(0, sum(counts))
+    if cols.shape[1] != sum(counts):
+        raise PointFileError(
+            src,
+            "DATA",
+            cols.shape[1],
+            f"rows have {cols.shape[1]} values, the header {sum(counts)}",
+        )
+    if len(cols) != n:
+        raise PointFileError(src, "POINTS", n, f"the file has {len(cols)} rows")
+    offs = np.cumsum([0, *counts])
+    return np.stack([cols[:, offs[fields.index(f)]] for f in ("x", "y", "z")], axis=1)
 
 
 def _ints(src: str, key: str, vals: list[str], n: int) -> list[int]:

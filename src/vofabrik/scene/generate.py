@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from vofabrik.errors import InvalidInputError
+from vofabrik.robot.model import Robot
 from vofabrik.scene.cavity_layout import WALL_SPACING as WALL_SPACING
 from vofabrik.scene.cavity_layout import WALL_SPHERE, Layout, Snake, checked_number, checked_range
 from vofabrik.scene.coil import COIL_SELF_CLEARANCE as COIL_SELF_CLEARANCE
@@ -170,6 +171,137 @@ def _fits(
         )
 
 
+class _Start(NamedTuple):
+    """The arm and its start, and the front wall's place, of a scene being drawn."""
+
+    arm: Snake
+    robot: Robot
+    q: np.ndarray
+    wx: float  # the front wall's x [m]
+    centre: np.ndarray  # the opening's centre (y, z) [m]
+    back: float  # the back wall's inner surface [m]
+    lead: list[np.ndarray]  # the goals before the cavity's
+    off_axis: float  # the cavity goals' least distance from the axis [m]
+
+
+def _coiled(
+    rng: np.random.Generator,
+    arm: Snake,
+    given: bool,
+    fits: Callable[[Snake], None],
+    walls: tuple[float, float],
+    off: float,
+    depth: float | None,
+    tries: int,
+    s: int,
+) -> _Start:
+    """A coiled start in front of the wall (another drawn snake when a drawn one does not coil,
+    unless the snake was ``given``); the opening near the coil's tip."""
+    robot = arm.robot()
+    gap = rng.uniform(0.23, 0.26)
+    window = (walls[0] - gap, walls[1] - gap)
+    budget = tries if not given else tries * DRAWN_SNAKES
+    for _ in range(DRAWN_SNAKES):
+        try:
+            q = coil_start(robot, rng, window, off, budget)
+            break
+        except InvalidInputError:
+            if given:
+                raise
+            arm = Snake.drawn(rng)  # a drawn snake that does not coil: draw another
+            fits(arm)
+            robot = arm.robot()
+    else:
+        raise InvalidInputError("seed", s, f"none of {DRAWN_SNAKES} drawn snakes coiled")
+    tip = robot.tip(q)
+    wx = round(float(tip[0] + gap), 4)
+    centre = np.clip(tip[1:] + rng.uniform(-0.05, 0.05, 2), -off, off).round(4)
+    back = wx + (depth if depth is not None else min(1.6, arm.reach + 0.3 - wx))
+    lead = [
+        np.array([wx - 0.2, *centre]),
+        np.array([wx + 0.35, *centre]),
+    ]
+    return _Start(arm, robot, q, wx, centre, back, lead, 0.0)
+
+
+def _straight(
+    rng: np.random.Generator, arm: Snake, walls: tuple[float, float], depth: float | None
+) -> _Start:
+    """A straight start (``q = 0``) through an on-axis opening."""
+    robot = arm.robot()
+    q = np.zeros(robot.n_joints)
+    wx = round(_draw(rng, walls), 4)
+    back = wx + (depth if depth is not None else arm.reach + 0.25 - wx)
+    return _Start(arm, robot, q, wx, np.zeros(2), back, [], 0.08)
+
+
+def _checked_extras(
+    extras: object, extra_radius: object, tries: object
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The extra spheres' count and radius ranges, checked (and ``tries``)."""
+    counts = checked_range("extras", extras, 0, 20)
+    if any(int(c) != c for c in counts):
+        raise InvalidInputError("extras", extras, "expected whole counts")
+    radii = checked_range("extra_radius", extra_radius, 0.005, 0.2)
+    if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
+        raise InvalidInputError("tries", tries, "expected a positive integer")
+    return counts, radii
+
+
+def _drawn_scene(
+    rng: np.random.Generator,
+    k: Kind,
+    s: int,
+    st: _Start,
+    layout: Layout,
+    counts: tuple[float, float],
+    radii: tuple[float, float],
+    keep: float,
+    m: float,
+) -> Scene:
+    """The scene of a drawn start and layout (its back wall at ``layout.back_x``): its goals
+    (the lead's, then three in the cavity) and the extra spheres off the tip's path."""
+    arm, robot, q, lead = st.arm, st.robot, st.q, st.lead
+    wx, centre, back, inner = layout.wall_x, st.centre, layout.back_x, layout.half
+    room = _Room(
+        x=(wx + 0.3, min(wx + 1.1, back - 0.2)),
+        span=min(0.25, inner - keep - 0.05),
+        off_axis=st.off_axis,
+        via=np.array([wx, *centre]),
+        budget=0.85 * arm.reach,
+        back=back,
+        half=inner,
+    )
+    goals = np.concatenate([np.array(lead).reshape(-1, 3), _cavity_goals(rng, room, 3)])
+    tip0 = robot.tip(q)
+    path = np.concatenate([tip0[None, :], goals])
+    n_extra = int(rng.integers(int(counts[0]), int(counts[1]) + 1))
+    extra = _extras(rng, n_extra, radii, room, path, robot.forward_kinematics(q), keep)
+    obstacles = [Sphere(c, WALL_SPHERE) for c in layout.spheres()]
+    obstacles += [Sphere(c, r) for c, r in extra]
+    meta: dict[str, Any] = {
+        "kind": k.value,
+        "seed": s,
+        "snake": arm,
+        "layout": layout,
+        "extras": len(extra),
+    }
+    scene = Scene(
+        robot=robot,
+        start=np.round(q, 10),
+        goals=np.round(goals, 4),
+        obstacles=tuple(obstacles),
+        time_step=TIME_STEP,
+        max_speed=MAX_SPEED,
+        tolerance=TOLERANCE,
+        margin=m,
+        name=f"gen_{s}_{k.value}_n{arm.n_joints}",
+        robot_ref=f"robots/{arm.name}.urdf",
+        meta={"generator": meta},
+    )
+    return scene
+
+
 def cavity_scene(
     kind: str | Kind,
     seed: int,
@@ -224,90 +356,26 @@ def cavity_scene(
     off = checked_number("off_centre", off_centre, 0.0, 0.3)
     inner = checked_number("half", half, 0.2, 1.5)
     m = checked_number("margin", margin, 0.0, 0.1)
-    counts = checked_range("extras", extras, 0, 20)
-    if any(int(c) != c for c in counts):
-        raise InvalidInputError("extras", extras, "expected whole counts")
-    radii = checked_range("extra_radius", extra_radius, 0.005, 0.2)
-    if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
-        raise InvalidInputError("tries", tries, "expected a positive integer")
+    counts, radii = _checked_extras(extras, extra_radius, tries)
     rng = np.random.default_rng([s, list(Kind).index(k)])
     arm = snake if snake is not None else Snake.drawn(rng)
-    _fits(arm, width, opening, off, inner, walls, m)
-    robot = arm.robot()
+
+    def fits(a: Snake) -> None:
+        _fits(a, width, opening, off, inner, walls, m)
+
+    fits(arm)
     w = round(_draw(rng, width), 4)
     if k is Kind.COIL:
-        gap = rng.uniform(0.23, 0.26)
-        window = (walls[0] - gap, walls[1] - gap)
-        budget = tries if snake is None else tries * DRAWN_SNAKES
-        for _ in range(DRAWN_SNAKES):
-            try:
-                q = coil_start(robot, rng, window, off, budget)
-                break
-            except InvalidInputError:
-                if snake is not None:
-                    raise
-                arm = Snake.drawn(rng)  # a drawn snake that does not coil: draw another
-                _fits(arm, width, opening, off, inner, walls, m)
-                robot = arm.robot()
-        else:
-            raise InvalidInputError("seed", s, f"none of {DRAWN_SNAKES} drawn snakes coiled")
-        tip = robot.tip(q)
-        wx = round(float(tip[0] + gap), 4)
-        centre = np.clip(tip[1:] + rng.uniform(-0.05, 0.05, 2), -off, off).round(4)
-        back = wx + (depth if depth is not None else min(1.6, arm.reach + 0.3 - wx))
-        lead = [
-            np.array([wx - 0.2, *centre]),
-            np.array([wx + 0.35, *centre]),
-        ]
-        off_axis = 0.0
+        st = _coiled(rng, arm, snake is not None, fits, walls, off, depth, tries, s)
     else:
-        q = np.zeros(robot.n_joints)
-        wx = round(_draw(rng, walls), 4)
-        centre = np.zeros(2)
-        back = wx + (depth if depth is not None else arm.reach + 0.25 - wx)
-        lead = []
-        off_axis = 0.08
+        st = _straight(rng, arm, walls, depth)
+    arm, wx, centre, back = st.arm, st.wx, st.centre, st.back
     keep = arm.radius + m + GOAL_ROOM
     back = round(float(back), 4)
     if back < wx + 0.6 or (k is Kind.STRAIGHT and back < arm.reach + arm.radius + m + 0.02):
         raise InvalidInputError("depth", depth, "leaves no room for the arm in the cavity")
     layout = Layout(wx, w, (float(centre[0]), float(centre[1])), inner, back)
-    room = _Room(
-        x=(wx + 0.3, min(wx + 1.1, back - 0.2)),
-        span=min(0.25, inner - keep - 0.05),
-        off_axis=off_axis,
-        via=np.array([wx, *centre]),
-        budget=0.85 * arm.reach,
-        back=back,
-        half=inner,
-    )
-    goals = np.concatenate([np.array(lead).reshape(-1, 3), _cavity_goals(rng, room, 3)])
-    tip0 = robot.tip(q)
-    path = np.concatenate([tip0[None, :], goals])
-    n_extra = int(rng.integers(int(counts[0]), int(counts[1]) + 1))
-    extra = _extras(rng, n_extra, radii, room, path, robot.forward_kinematics(q), keep)
-    obstacles = [Sphere(c, WALL_SPHERE) for c in layout.spheres()]
-    obstacles += [Sphere(c, r) for c, r in extra]
-    meta: dict[str, Any] = {
-        "kind": k.value,
-        "seed": s,
-        "snake": arm,
-        "layout": layout,
-        "extras": len(extra),
-    }
-    scene = Scene(
-        robot=robot,
-        start=np.round(q, 10),
-        goals=np.round(goals, 4),
-        obstacles=tuple(obstacles),
-        time_step=TIME_STEP,
-        max_speed=MAX_SPEED,
-        tolerance=TOLERANCE,
-        margin=m,
-        name=f"gen_{s}_{k.value}_n{arm.n_joints}",
-        robot_ref=f"robots/{arm.name}.urdf",
-        meta={"generator": meta},
-    )
+    scene = _drawn_scene(rng, k, s, st, layout, counts, radii, keep, m)
     validate_start(scene)
     _check_goals(scene, keep)
     return scene

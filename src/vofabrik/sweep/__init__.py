@@ -142,17 +142,7 @@ def run(
     sweep = spec if isinstance(spec, Sweep) else load_sweep(spec)
     out = Path(out_path)
     table_format(out)
-    for name, value in (("workers", workers), ("max_runs", max_runs)):
-        if value is not None and (
-            isinstance(value, bool) or not isinstance(value, int) or value < 1
-        ):
-            raise InvalidInputError(name, value, "must be a positive integer")
-    if sweep.check:
-        _check_extra()
-    if ray_address is not None:
-        ray = require_ray()
-        if ray_address != "local" and not ray.is_initialized():
-            probe_address(ray_address)  # Ray would wait for an absent cluster without end
+    _check_options(sweep, workers, max_runs, ray_address)
     out.parent.mkdir(parents=True, exist_ok=True)
     journal = Journal(Journal.for_table(out))
     order = {s.run_id: s.index for s in sweep.runs}
@@ -185,6 +175,23 @@ def run(
         write_table(out, rows)
         journal.remove()
     return SweepResult(tuple(rows), len(sweep.runs), ran, resumed, out)
+
+
+def _check_options(
+    sweep: Sweep, workers: int | None, max_runs: int | None, ray_address: str | None
+) -> None:
+    """Raise on a bad count, a missing extra, or a Ray address where nothing answers."""
+    for name, value in (("workers", workers), ("max_runs", max_runs)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int) or value < 1
+        ):
+            raise InvalidInputError(name, value, "must be a positive integer")
+    if sweep.check:
+        _check_extra()
+    if ray_address is not None:
+        ray = require_ray()
+        if ray_address != "local" and not ray.is_initialized():
+            probe_address(ray_address)  # Ray would wait for an absent cluster without end
 
 
 def _check_extra() -> None:
