@@ -21,7 +21,8 @@ goal, grown with a seeded generator, so the same input gives the same path bit f
 normal VO-FABRIK steps, so every configuration it outputs keeps every guarantee (limits, speed
 limits, clearance along the motion): the tree only says where the tip should go.
 
-Imports: this module uses :mod:`vofabrik.ik.batch` and is used by :mod:`vofabrik.planning.planner`.
+The tip space and its trees are in :mod:`vofabrik.planning.tip_space`. Imports: this module uses
+:mod:`vofabrik.ik.batch` and is used by :mod:`vofabrik.planning.planner`.
 """
 
 from __future__ import annotations
@@ -35,13 +36,18 @@ import numpy as np
 
 from vofabrik.errors import InvalidInputError
 from vofabrik.ik.batch import CONVERGED, solve_ik_batch
-from vofabrik.robot.collision_model import CollisionModel
+from vofabrik.planning.tip_space import (
+    TipObstacles,
+    TipSpace,
+    TipTree,
+    dense_path,
+    smooth,
+    tip_obstacles,
+)
 from vofabrik.scene.scene import Scene, SphereSet
 
 #: Names accepted for the fallback in a scene file (``fallback:``) and by ``plan``.
 METHODS = ("rrt", "bridge")
-#: Extra clearance of the tip path, as a fraction of the longest link (as the planner's berth).
-BERTH = 0.5
 
 
 class TipPathStatus(enum.Enum):
@@ -156,50 +162,7 @@ def settings(value: object) -> RRT | None:
     )
 
 
-@dataclass(frozen=True, eq=False)
-class _Obstacles:
-    centers: np.ndarray
-    radii: np.ndarray
-    hard: float  # the tip's radius + the margin [m]
-    berth: float  # extra clearance preferred along the path [m]
-
-    def clearance(self, p: np.ndarray) -> float:
-        """Distance from the point ``p`` to the nearest sphere's surface [m] (inf: none)."""
-        if len(self.radii) == 0:
-            return float("inf")
-        return float(np.min(np.linalg.norm(self.centers - p, axis=1) - self.radii))
-
-    def segment_clearance(self, a: np.ndarray, b: np.ndarray) -> float:
-        """Distance from the segment ``a``-``b`` to the nearest sphere's surface [m]."""
-        if len(self.radii) == 0:
-            return float("inf")
-        d = b - a
-        dd = float(d @ d)
-        s = np.zeros(len(self.radii)) if dd == 0 else np.clip((self.centers - a) @ d / dd, 0, 1)
-        closest = a + s[:, None] * d
-        return float(np.min(np.linalg.norm(self.centers - closest, axis=1) - self.radii))
-
-
-def _obstacles(
-    scene: Scene, t: float, berth: float | None, spheres: tuple[np.ndarray, np.ndarray] | None
-) -> _Obstacles:
-    cm = CollisionModel.from_robot(scene.robot)
-    if berth is None:
-        berth = BERTH * float(np.max(cm.extent - cm.link_radius))
-    if spheres is None:
-        s = scene.spheres
-        centers, radii = s.centers + t * s.velocities, s.radii
-    else:
-        centers, radii = spheres
-    return _Obstacles(
-        np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 3),
-        np.ascontiguousarray(radii, dtype=np.float64).reshape(-1),
-        float(cm.tip_radius + scene.margin),
-        float(berth),
-    )
-
-
-def _scene_with(scene: Scene, obs: _Obstacles) -> Scene:
+def _scene_with(scene: Scene, obs: TipObstacles) -> Scene:
     """The scene with exactly ``obs``' spheres as its (static) obstacles, for the IK."""
     out = dataclasses.replace(scene, obstacles=())
     k = len(obs.radii)
@@ -233,13 +196,6 @@ def _chain(scene: Scene, points: np.ndarray, q: np.ndarray) -> np.ndarray | None
     return np.array(out).reshape(len(points), len(q))
 
 
-def _densify(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
-    """Points after ``a`` up to ``b`` (included), at most ``step`` apart, ``(k, 3)``."""
-    k = max(1, int(np.ceil(float(np.linalg.norm(b - a)) / step - 1e-9)))
-    s = np.arange(1, k + 1)[:, None] / k
-    return a + s * (b - a)
-
-
 def _no_path(reason: str, t0: float, nodes: int = 0, samples: int = 0, n: int = 0) -> TipPath:
     return TipPath(
         TipPathStatus.NO_PATH,
@@ -253,78 +209,7 @@ def _no_path(reason: str, t0: float, nodes: int = 0, samples: int = 0, n: int = 
     )
 
 
-class _Tree:
-    """Tip positions grown from a root, with each node's clearance and parent."""
-
-    def __init__(self, root: np.ndarray, clearance: float, size: int):
-        self.pts = np.empty((size, 3))
-        self.clear = np.empty(size)
-        self.parent = np.full(size, -1, dtype=np.int64)
-        self.pts[0], self.clear[0] = root, clearance
-        self.count = 1
-
-    def nearest(self, p: np.ndarray) -> int:
-        return int(np.argmin(np.sum((self.pts[: self.count] - p) ** 2, axis=1)))
-
-    def add(self, p: np.ndarray, clearance: float, parent: int) -> int:
-        k = self.count
-        self.pts[k], self.clear[k], self.parent[k] = p, clearance, parent
-        self.count += 1
-        return k
-
-    def branch(self, k: int) -> list[np.ndarray]:
-        """Positions from node ``k`` back to the root."""
-        out = [self.pts[k]]
-        while self.parent[k] >= 0:
-            k = int(self.parent[k])
-            out.append(self.pts[k])
-        return out
-
-
-class _Space:
-    """The free tip space: the arm's reach, the inflated spheres, the IK's refusals."""
-
-    def __init__(self, obs: _Obstacles, base: np.ndarray, reach: float):
-        self.obs = obs
-        self.base = base
-        self.reach = reach
-        self.full = obs.hard + obs.berth
-        self.banned: list[np.ndarray] = []  # tip positions the IK refused
-        self.ban_radius = 0.0
-
-    def point_ok(self, p: np.ndarray) -> bool:
-        if float(np.linalg.norm(p - self.base)) > self.reach:
-            return False
-        return all(float(np.linalg.norm(p - b)) > self.ban_radius for b in self.banned)
-
-    def need(self, c_from: float) -> float:
-        """Clearance a segment needs when it leaves a point of clearance ``c_from`` [m]."""
-        return min(self.full, max(self.obs.hard, c_from))
-
-    def extend(self, tree: _Tree, k: int, toward: np.ndarray, step: float) -> int | None:
-        """One edge from node ``k`` towards ``toward`` (at most ``step``); the new node or None."""
-        a = tree.pts[k]
-        d = float(np.linalg.norm(toward - a))
-        if d < 1e-9:
-            return None
-        b = toward if d <= step else a + (toward - a) * (step / d)
-        if not self.point_ok(b):
-            return None
-        if self.obs.segment_clearance(a, b) < self.need(float(tree.clear[k])):
-            return None
-        if len(tree.pts) == tree.count:
-            return None
-        return tree.add(b, self.obs.clearance(b), k)
-
-    def segment_ok(self, a: np.ndarray, b: np.ndarray, ca: float, cb: float) -> bool:
-        if self.banned:
-            for p in _densify(a, b, self.ban_radius):
-                if not self.point_ok(p):
-                    return False
-        return self.obs.segment_clearance(a, b) >= self.need(min(ca, cb))
-
-
-def _connect(space: _Space, a: _Tree, b: _Tree, rrt: RRT, rng: np.random.Generator):
+def _connect(space: TipSpace, a: TipTree, b: TipTree, rrt: RRT, rng: np.random.Generator):
     """Grow ``a`` and ``b`` towards each other (RRT-Connect); the joining nodes or None."""
     base, reach = space.base, space.reach
     samples = 0
@@ -394,11 +279,11 @@ def plan_tip_path(
     if goal_p.shape != (3,) or not np.all(np.isfinite(goal_p)):
         raise InvalidInputError("goal", goal, "expected 3 finite numbers [m]")
     n = robot.n_joints
-    obs = _obstacles(scene, t, rrt.berth, spheres)
+    obs = tip_obstacles(scene, t, rrt.berth, spheres)
     ik_scene = scene if spheres is None else _scene_with(scene, obs)
     start = robot.tip(q0)
     base = np.array(robot.origins[0, :3, 3])
-    space = _Space(obs, base, float(robot.reach))
+    space = TipSpace(obs, base, float(robot.reach))
     space.ban_radius = rrt.step
     if float(np.linalg.norm(goal_p - base)) > space.reach:
         return _no_path("the goal is beyond the arm's reach", t0, n=n)
@@ -412,8 +297,8 @@ def plan_tip_path(
     for berth in dict.fromkeys((obs.berth, 0.0)):
         space.full = obs.hard + berth
         for _ in range(rrt.restarts):
-            ta = _Tree(start, c_start, rrt.max_nodes)
-            tb = _Tree(goal_p, c_goal, rrt.max_nodes)
+            ta = TipTree(start, c_start, rrt.max_nodes)
+            tb = TipTree(goal_p, c_goal, rrt.max_nodes)
             a, ka, b, kb, used = _connect(space, ta, tb, rrt, rng)
             nodes += ta.count + tb.count
             samples += used
@@ -426,7 +311,7 @@ def plan_tip_path(
                 pts, confs, length = found
                 took = time.perf_counter() - t0
                 return TipPath(TipPathStatus.FOUND, pts, confs, "", nodes, samples, length, took)
-            bad = _first_refused(ik_scene, _dense(path, rrt.step), q0)
+            bad = _first_refused(ik_scene, dense_path(path, rrt.step), q0)
             space.banned.append(bad)
             reason = (
                 f"the IK refused the tip path at {np.round(bad, 3).tolist()} "
@@ -435,7 +320,7 @@ def plan_tip_path(
     return _no_path(reason, t0, nodes, samples, n)
 
 
-def _joined(a: _Tree, ka: int, b: _Tree, kb: int, tb: _Tree) -> np.ndarray:
+def _joined(a: TipTree, ka: int, b: TipTree, kb: int, tb: TipTree) -> np.ndarray:
     """The tip path through the two trees' branches that met (``ka`` in ``a``, ``kb`` in
     ``b``), from the start's tree to the goal's (``tb``)."""
     ends = (a.branch(ka)[::-1], b.branch(kb))
@@ -445,21 +330,21 @@ def _joined(a: _Tree, ka: int, b: _Tree, kb: int, tb: _Tree) -> np.ndarray:
 
 
 def _followed(
-    ik_scene: Scene, space: _Space, path: np.ndarray, start: np.ndarray, q0: np.ndarray, step: float
+    ik_scene: Scene,
+    space: TipSpace,
+    path: np.ndarray,
+    start: np.ndarray,
+    q0: np.ndarray,
+    step: float,
 ) -> tuple[np.ndarray, np.ndarray, float] | None:
     """The path shortcut (else only cut into waypoints ``step`` apart) that the IK follows in a
     chain from ``q0``: its waypoints, configurations and length [m]; None when it refuses both."""
-    for pts in (_smooth(space, path, step), _dense(path, step)):
+    for pts in (smooth(space, path, step), dense_path(path, step)):
         confs = _chain(ik_scene, pts, q0)
         if confs is not None:
             lengths = np.linalg.norm(np.diff(np.vstack([start, pts]), axis=0), axis=1)
             return pts, confs, float(np.sum(lengths))
     return None
-
-
-def _dense(path: np.ndarray, step: float) -> np.ndarray:
-    """The path's points after its first, at most ``step`` apart, ``(k, 3)``."""
-    return np.vstack([_densify(path[i], path[i + 1], step) for i in range(len(path) - 1)])
 
 
 def _first_refused(scene: Scene, points: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -470,29 +355,6 @@ def _first_refused(scene: Scene, points: np.ndarray, q: np.ndarray) -> np.ndarra
             return p
         q = q_next
     return points[-1]
-
-
-def _shortcut(space: _Space, path: np.ndarray) -> np.ndarray:
-    """Greedy shortcuts of the path: from each kept point, the farthest a clear segment reaches."""
-    clear = np.array([space.obs.clearance(p) for p in path])
-    last = len(path) - 1
-    keep = [0]
-    i = 0
-    while i < last:
-        j = last
-        while j > i + 1 and not space.segment_ok(path[i], path[j], clear[i], clear[j]):
-            j -= 1
-        keep.append(j)
-        i = j
-    return path[keep]
-
-
-def _smooth(space: _Space, path: np.ndarray, step: float) -> np.ndarray:
-    """Shortcuts forwards, then backwards, over the densified path; waypoints after the start."""
-    for _ in range(2):
-        dense = np.vstack([path[:1], _dense(path, step)])
-        path = _shortcut(space, dense[::-1])  # reversed: each pass starts from the other end
-    return _dense(path, step)
 
 
 @dataclass
