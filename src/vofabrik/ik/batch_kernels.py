@@ -122,6 +122,7 @@ def _near_target(obs_c, obs_r, target, distance, mask) -> None:
             mask[i] = True
 
 
+# Kept whole: one loop of rounds over starts and tip weights; half its lines are call arguments.
 @njit(cache=True)
 def _vo_one(
     origins,
@@ -281,6 +282,7 @@ def _vo_one(
     return best_q, total, best, best_d, count
 
 
+# Over 80 lines only by its 39 parameters and the call's arguments, a line each: one prange.
 @njit(cache=True, parallel=True)
 def vo_batch(
     origins,

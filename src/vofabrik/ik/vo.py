@@ -118,6 +118,7 @@ def vo_forward_pass(
     )
 
 
+# Kept whole: one pass over the joints (29 parameters, a line each), its steps inline helpers.
 @kernel
 def _forward_pass(
     origins,

@@ -52,6 +52,7 @@ def place_covers(
             out[i, r] = fr[r, 0] * x[0] + fr[r, 1] * x[1] + fr[r, 2] * x[2] + fr[r, 3]
 
 
+# Over 80 lines only by its 22 parameters, a line each, and docstring: the body is 52.
 @njit(cache=True, inline="always")
 def joint_intervals_rng(
     T: np.ndarray,

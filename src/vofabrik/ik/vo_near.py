@@ -52,6 +52,7 @@ def _bounding_capsule(pts: np.ndarray, i0: int, i1: int, seg: np.ndarray) -> Non
     seg[6] = reach + BODY_SLACK
 
 
+# Kept whole: inlined into the pass; its parts (capsules, slab tests, gathering) share counts.
 @njit(cache=True, inline="always")
 def near_body(
     T: np.ndarray,

@@ -54,6 +54,7 @@ def goal_berth(goal, centers, radii, hard, berth):
     return min(berth, max(0.0, room - hard))
 
 
+# Kept whole: the usual step in order (near set, tip velocity, IK tries), stages as calls.
 @njit(cache=True)
 def first_velocity_step(
     origins,

@@ -212,6 +212,7 @@ def _centres(obs_c, obs_v, t, out):
     return out
 
 
+# Kept whole: the advancement loop (94 lines), each of its stages a helper already.
 @njit(cache=True)
 def motion_clearance(
     origins,
