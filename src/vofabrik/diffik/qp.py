@@ -65,6 +65,7 @@ def _normal_dot(kind: int, idx: int, g: np.ndarray, v: np.ndarray) -> float:
     return -v[idx]
 
 
+# Kept whole: one active-set loop (add a violated row, drop rows until it is feasible).
 @njit(cache=True)
 def solve(
     d: np.ndarray,

@@ -155,6 +155,7 @@ def _kin(origins, axes, cap_frame, cap_a, cap_b, q, fr, pts, ax, wa, wb) -> None
             )
 
 
+# Kept whole: one loop of linearisations (rows, QP, clamp), each stage a helper already.
 @njit(cache=True)
 def solve_step(
     origins: np.ndarray,
