@@ -37,13 +37,13 @@ import vofabrik
 from vofabrik import cli
 workload, out, result = sys.argv[1], sys.argv[2], sys.argv[3]
 first = {}
-shown = cli._first_table
+shown = cli._home_ready
 
 def timed(*args):  # when the first home's table and figure are out
     shown(*args)
     first.setdefault("s", time.perf_counter() - t0)
 
-cli._first_table = timed
+cli._home_ready = timed
 if workload == "plan":
     vofabrik.plan(vofabrik.load_scene("cavity-extended"))
 elif workload == "smoke":

@@ -111,6 +111,18 @@ def test_experiment_figures_next_to_the_table(tmp_path):
     assert Image.open(tmp_path / "cavity-extended.png").size == (1300, 600)
 
 
+def test_experiment_shows_the_first_table_and_figure_before_the_comparison(tmp_path, capsys):
+    assert cli.main(["experiment", "-o", str(tmp_path), "--no-check"]) == 0
+    captured = capsys.readouterr()
+    first = captured.err.index("Table 1, wrapped home:")
+    assert first < captured.err.index("planning from the wrapped home with VO-FABRIK steps alone")
+    assert captured.err.index(f"wrote {tmp_path / 'cavity-wrapped.png'}") > first
+    for home in ("wrapped", "extended"):
+        assert Image.open(tmp_path / f"cavity-{home}.png").size == (1300, 600)
+        assert f"**{home}**" in captured.out
+    assert (tmp_path / "table1.md").read_text(encoding="utf-8").strip() == captured.out.strip()
+
+
 def test_experiment_without_matplotlib_names_the_extra_to_install(tmp_path, monkeypatch, capsys):
     def missing(module):
         raise cli.missing_viz("matplotlib")

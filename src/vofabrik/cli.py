@@ -217,14 +217,14 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
     out = Path(args.output) if args.output else None
     bars = _Bars.if_installed()
-    drawn: set[str] = set()  # the homes whose figure is written already
+    viz = [out is not None]  # False once the figures cannot be written (no viz extra)
     try:
         runs = experiment.run(
             out,
             independent_check=not args.no_check,
             progress=lambda m: print(m, file=sys.stderr, flush=True),
             counter=bars,
-            on_run=lambda r: _first_table(r, bars, out, drawn),
+            on_run=lambda r: _home_ready(r, bars, out, viz),
         )
     finally:
         if bars is not None:
@@ -233,24 +233,22 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     print(text)
     if out is not None:
         (out / "table1.md").write_text(text + "\n", encoding="utf-8")
-        if "no viz" not in drawn:
-            _experiment_figures(out, [r for r in runs if r.home not in drawn])
     ok = all(r.figures.success and r.check_ok is not False for r in runs)
     return EXIT_OK if ok else EXIT_FAILED
 
 
-def _first_table(run, bars, out, drawn: set[str]) -> None:
-    """Show the first home's part of Table 1 on stderr, and write its figure, as soon as its
-    plan is checked (the whole table, with the comparison runs, goes to stdout at the end)."""
+def _home_ready(run, bars, out, viz: list[bool]) -> None:
+    """As soon as a home's plan is checked: its figure, and for the first home its part of
+    Table 1 on stderr (the whole table, with the comparison runs, goes to stdout at the end)."""
     from vofabrik import experiment
 
-    if run.home != "wrapped":
-        return
-    if bars is not None:
-        bars.close()
-    print(f"Table 1, {run.home} home:\n{experiment.table([run])}\n", file=sys.stderr, flush=True)
-    if out is not None:
-        drawn.add(run.home if _experiment_figures(out, [run]) else "no viz")
+    if run.home == "wrapped":
+        if bars is not None:
+            bars.close()
+        table = experiment.table([run])
+        print(f"Table 1, {run.home} home:\n{table}\n", file=sys.stderr, flush=True)
+    if viz[0]:
+        viz[0] = _experiment_figures(out, [run])
 
 
 class _Bars:

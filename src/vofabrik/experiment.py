@@ -53,16 +53,6 @@ def run(
     is given: then each phase counts its planning steps or checked configurations with it.
     ``on_run`` gets each home's run as soon as its default plan is planned and checked, before
     the comparison with VO-FABRIK's steps alone (its ``alone`` is then None)."""
-    return _runs(out_dir, independent_check, progress, counter, on_run)
-
-
-def _runs(
-    out_dir: Path | None,
-    independent_check: bool,
-    progress: Callable[[str], None] | None,
-    counter: Counter | None,
-    on_run: Callable[[ExperimentRun], None] | None,
-) -> list[ExperimentRun]:
 
     def phase(what: str, unit: str) -> Callable[[int, int | None], None]:
         if counter is not None:
